@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(lenslet VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(LENSLET_WERROR "Treat compiler warnings as errors" ON)
+option(LENSLET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(LENSLET_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
+set(LENSLET_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
+set_property(CACHE LENSLET_SANITIZE PROPERTY STRINGS "" address thread)
+
+# Warning and sanitizer flags live on INTERFACE targets that every project
+# target links, so that third-party code is never built with -Werror.
+add_library(lenslet_warnings INTERFACE)
+target_compile_options(lenslet_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
+  -Wcast-align -Woverloaded-virtual -Wimplicit-fallthrough)
+if(LENSLET_WERROR)
+  target_compile_options(lenslet_warnings INTERFACE -Werror)
+endif()
+
+add_library(lenslet_options INTERFACE)
+if(LENSLET_SANITIZE STREQUAL "address")
+  target_compile_options(lenslet_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(lenslet_options INTERFACE -fsanitize=address,undefined)
+elseif(LENSLET_SANITIZE STREQUAL "thread")
+  target_compile_options(lenslet_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(lenslet_options INTERFACE -fsanitize=thread)
+elseif(NOT LENSLET_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "LENSLET_SANITIZE must be '', 'address' or 'thread', not '${LENSLET_SANITIZE}'")
+endif()
+
+find_package(Threads REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(tomlplusplus REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(pipeline)
+add_subdirectory(config)
+add_subdirectory(tools/lenslet)
+
+if(LENSLET_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+install(FILES config/lenslet.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/lenslet)

@@ -1,0 +1,214 @@
+#include "pipeline/camera/frame_io.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace lenslet {
+
+namespace {
+
+// "8-bit 3-channel", "16-bit 1-channel", "32-bit float 1-channel".
+std::string describeType(int type) {
+  const char* depth = "unknown-depth";
+  switch (CV_MAT_DEPTH(type)) {
+    case CV_8U:
+      depth = "8-bit";
+      break;
+    case CV_8S:
+      depth = "8-bit signed";
+      break;
+    case CV_16U:
+      depth = "16-bit";
+      break;
+    case CV_16S:
+      depth = "16-bit signed";
+      break;
+    case CV_32S:
+      depth = "32-bit integer";
+      break;
+    case CV_32F:
+      depth = "32-bit float";
+      break;
+    case CV_64F:
+      depth = "64-bit float";
+      break;
+    case CV_16F:
+      depth = "16-bit float";
+      break;
+    default:
+      break;
+  }
+  return fmt::format("{} {}-channel", depth, CV_MAT_CN(type));
+}
+
+// Reads the file as stored (bit depth and channels unchanged) so that callers
+// can say exactly what is wrong with it.
+Result<cv::Mat> readUnchanged(const std::filesystem::path& path, const char* what) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    return Error{fmt::format("{} '{}' does not exist", what, path.string())};
+  }
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return Error{fmt::format("{} '{}' is not a regular file", what, path.string())};
+  }
+  cv::Mat image;
+  try {
+    image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return Error{fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), e.what())};
+  }
+  if (image.empty()) {
+    return Error{fmt::format("{} '{}' is unreadable or not an image OpenCV can decode", what,
+                             path.string())};
+  }
+  return image;
+}
+
+Status checkSize(const cv::Mat& image, const std::filesystem::path& path, const char* what,
+                 const Intrinsics& expected, const char* camera) {
+  if (image.cols != expected.width || image.rows != expected.height) {
+    return Error{fmt::format("{} '{}' is {}x{}, but the camera file's {} camera is {}x{}", what,
+                             path.string(), image.cols, image.rows, camera, expected.width,
+                             expected.height)};
+  }
+  return Ok{};
+}
+
+// 8-bit 1/3/4-channel to BGR.
+Result<cv::Mat> toBgr8(const cv::Mat& image, const std::filesystem::path& path, const char* what) {
+  if (image.depth() != CV_8U) {
+    return Error{fmt::format("{} '{}' is {}, expected 8-bit with 1, 3 or 4 channels", what,
+                             path.string(), describeType(image.type()))};
+  }
+  cv::Mat bgr;
+  switch (image.channels()) {
+    case 1:
+      cv::cvtColor(image, bgr, cv::COLOR_GRAY2BGR);
+      break;
+    case 3:
+      bgr = image;
+      break;
+    case 4:
+      cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
+      break;
+    default:
+      return Error{fmt::format("{} '{}' is {}, expected 8-bit with 1, 3 or 4 channels", what,
+                               path.string(), describeType(image.type()))};
+  }
+  return bgr;
+}
+
+}  // namespace
+
+Result<cv::Mat> loadDepthImage(const std::filesystem::path& path, double units_per_metre,
+                               const Intrinsics& expected) {
+  constexpr const char* kWhat = "depth image";
+  if (!(units_per_metre > 0.0) || !std::isfinite(units_per_metre)) {
+    return Error{fmt::format("depth image '{}': units per metre must be > 0, found {}",
+                             path.string(), units_per_metre)};
+  }
+  Result<cv::Mat> raw = readUnchanged(path, kWhat);
+  if (!raw) {
+    return raw;
+  }
+  if (raw->type() != CV_16UC1) {
+    return Error{fmt::format("depth image '{}' is {}, expected 16-bit 1-channel", path.string(),
+                             describeType(raw->type()))};
+  }
+  if (Status s = checkSize(*raw, path, kWhat, expected, "depth"); !s) {
+    return s.error();
+  }
+  cv::Mat depth_mm;
+  raw->convertTo(depth_mm, CV_32FC1, 1000.0 / units_per_metre);  // 0 maps to 0: no depth
+  return depth_mm;
+}
+
+Result<cv::Mat> loadColorImage(const std::filesystem::path& path, const Intrinsics& expected) {
+  constexpr const char* kWhat = "colour image";
+  Result<cv::Mat> raw = readUnchanged(path, kWhat);
+  if (!raw) {
+    return raw;
+  }
+  Result<cv::Mat> bgr = toBgr8(*raw, path, kWhat);
+  if (!bgr) {
+    return bgr;
+  }
+  if (Status s = checkSize(*bgr, path, kWhat, expected, "colour"); !s) {
+    return s.error();
+  }
+  return bgr;
+}
+
+Result<RgbdFrame> loadRgbdFrame(const CameraModel& camera, const std::filesystem::path& depth,
+                                double units_per_metre, const std::filesystem::path& color) {
+  Result<cv::Mat> depth_mm = loadDepthImage(depth, units_per_metre, camera.depth);
+  if (!depth_mm) {
+    return depth_mm.error();
+  }
+  Result<cv::Mat> bgr = loadColorImage(color, camera.color);
+  if (!bgr) {
+    return bgr.error();
+  }
+  RgbdFrame frame;
+  frame.depth_mm = std::move(depth_mm).value();
+  frame.color = std::move(bgr).value();
+  frame.camera = camera;
+  return frame;
+}
+
+Status writeImage(const std::filesystem::path& path, const cv::Mat& image) {
+  if (image.empty()) {
+    return Error{fmt::format("cannot write image '{}': the image is empty", path.string())};
+  }
+  const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
+  std::error_code ec;
+  if (!std::filesystem::is_directory(folder, ec)) {
+    return Error{fmt::format("cannot write image '{}': folder '{}' does not exist", path.string(),
+                             folder.string())};
+  }
+  // Encode in memory so that a missing extension can mean PNG, and so that
+  // write failures are ours to report with the path.
+  const std::string extension = path.has_extension() ? path.extension().string() : ".png";
+  std::vector<uchar> bytes;
+  try {
+    if (!cv::imencode(extension, image, bytes)) {
+      return Error{fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}",
+                               path.string(), describeType(image.type()), extension)};
+    }
+  } catch (const cv::Exception& e) {
+    return Error{fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}: {}",
+                             path.string(), describeType(image.type()), extension, e.what())};
+  }
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) {
+    return Error{
+        fmt::format("cannot open image '{}' for writing: {}", path.string(), std::strerror(errno))};
+  }
+  out.write(reinterpret_cast<const char*>(bytes.data()),
+            static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out) {
+    return Error{fmt::format("writing image '{}' failed: {}", path.string(), std::strerror(errno))};
+  }
+  return Ok{};
+}
+
+Result<cv::Mat> loadEiaImage(const std::filesystem::path& path) {
+  constexpr const char* kWhat = "element image";
+  Result<cv::Mat> raw = readUnchanged(path, kWhat);
+  if (!raw) {
+    return raw;
+  }
+  return toBgr8(*raw, path, kWhat);
+}
+
+}  // namespace lenslet

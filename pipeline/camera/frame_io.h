@@ -1,0 +1,39 @@
+#pragma once
+// Loading RGB-D frames and element images from image files, checked against the
+// camera file, and writing images. Every failure names the file and says what
+// was found against what was expected.
+
+#include <filesystem>
+
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/camera/camera_model.h"
+#include "pipeline/camera/rgbd_frame.h"
+#include "pipeline/core/result.h"
+
+namespace lenslet {
+
+// Single-channel 16-bit depth image (PNG) of expected.width x expected.height,
+// in units_per_metre (1000 for mm, 5000 for TUM), to CV_32FC1 millimetres.
+// 0 stays 0 (no depth).
+Result<cv::Mat> loadDepthImage(const std::filesystem::path& path, double units_per_metre,
+                               const Intrinsics& expected);
+
+// 8-bit colour image (PNG, JPEG, ...) of expected.width x expected.height with
+// 1, 3 or 4 channels to CV_8UC3 BGR (grey is expanded, alpha dropped).
+Result<cv::Mat> loadColorImage(const std::filesystem::path& path, const Intrinsics& expected);
+
+// Depth at camera.depth's size and colour at camera.color's; sequence and
+// timestamp stay 0.
+Result<RgbdFrame> loadRgbdFrame(const CameraModel& camera, const std::filesystem::path& depth,
+                                double units_per_metre, const std::filesystem::path& color);
+
+// Writes in the format the extension names (PNG if there is none). The folder
+// must exist.
+Status writeImage(const std::filesystem::path& path, const cv::Mat& image);
+
+// An element image array of any size, 8-bit with 1, 3 or 4 channels, to
+// CV_8UC3 BGR.
+Result<cv::Mat> loadEiaImage(const std::filesystem::path& path);
+
+}  // namespace lenslet

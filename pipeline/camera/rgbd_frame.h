@@ -1,0 +1,22 @@
+#pragma once
+// One RGB-D capture: depth at the depth camera's resolution, colour at the
+// colour camera's own (possibly higher) resolution, and the model that relates
+// them.
+
+#include <cstdint>
+
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/camera/camera_model.h"
+
+namespace lenslet {
+
+struct RgbdFrame {
+  cv::Mat depth_mm;  // CV_32FC1, depth.height x depth.width, millimetres; 0 = no depth
+  cv::Mat color;     // CV_8UC3 in OpenCV's BGR order, color.height x color.width
+  CameraModel camera;
+  uint64_t sequence = 0;
+  int64_t timestamp_ns = 0;
+};
+
+}  // namespace lenslet

@@ -1,0 +1,56 @@
+#pragma once
+// The paper's grid triangulation of a depth image: one vertex per depth pixel,
+// two triangles per 2 x 2 block, O(n), fixed topology for a depth resolution.
+
+#include <cstdint>
+#include <vector>
+
+#include "pipeline/camera/rgbd_frame.h"
+#include "pipeline/core/vec3.h"
+#include "pipeline/mesh/mesh_spec.h"
+#include "pipeline/optics/display_mapping.h"
+
+namespace lenslet {
+
+struct Aabb {
+  Vec3 lo{1e300, 1e300, 1e300};
+  Vec3 hi{-1e300, -1e300, -1e300};
+  bool empty() const { return lo.x > hi.x; }
+  void extend(const Vec3& p);
+};
+
+struct GridMesh {
+  int width = 0;   // depth grid size
+  int height = 0;
+  std::vector<float> positions;       // 3 floats per vertex, display frame, mm (+1 pad for Embree)
+  std::vector<uint8_t> vertex_valid;  // 1 where the depth pixel gave a vertex
+  std::vector<uint32_t> triangles;    // 3 vertex indices per kept triangle
+  Aabb bounds;                        // of all valid vertices (covers every kept triangle)
+
+  size_t vertexCount() const { return static_cast<size_t>(width) * height; }
+  size_t triangleCount() const { return triangles.size() / 3; }
+  Vec3 vertex(size_t i) const {
+    return {positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]};
+  }
+};
+
+// Per-pixel undistorted rays of a depth camera, computed once per camera.
+class DepthRayTable {
+ public:
+  explicit DepthRayTable(const Intrinsics& depth);
+  const Vec3& ray(int u, int v) const { return rays_[static_cast<size_t>(v) * width_ + u]; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  int width_, height_;
+  std::vector<Vec3> rays_;
+};
+
+// Builds the mesh in display space. `mesh` is reused across frames to avoid
+// per-frame allocation. With edge_aware, triangles whose depth span exceeds
+// spec.edge_depth_ratio * mean depth are dropped as well.
+void buildGridMesh(const cv::Mat& depth_mm, const DepthRayTable& rays, const DisplayMapping& map,
+                   const MappingSpec& range, bool edge_aware, const MeshSpec& spec, GridMesh& mesh);
+
+}  // namespace lenslet

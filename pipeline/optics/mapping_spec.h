@@ -1,0 +1,33 @@
+#pragma once
+// How camera space is mapped into display space (optics.md, "Camera to
+// display mapping"). Plain data filled from the configuration.
+
+#include "pipeline/core/vec3.h"
+
+namespace lenslet {
+
+enum class AnchorMode { Auto, Fixed };
+// Fill: the subject fills fill_fraction of the lens array. Paper: one depth
+// pixel per reconstructed pixel at the anchor. Fixed: s = fixed_scale.
+enum class ScaleMode { Fill, Paper, Fixed };
+
+struct MappingSpec {
+  AnchorMode anchor = AnchorMode::Auto;
+  Vec3 fixed_anchor_mm{0, 0, 1000};  // camera frame, used when anchor == Fixed
+
+  ScaleMode scale = ScaleMode::Fill;
+  double fill_fraction = 0.8;  // of the lens array's smaller side
+  double fixed_scale = 0.1;    // display mm per camera mm, used when scale == Fixed
+
+  double depth_gain = 1.0;              // s_z = s * depth_gain before the limit below
+  double max_depth_extent_mm = 40.0;    // the display's usable depth range (s_z is capped to fit)
+
+  double near_mm = 500.0;   // working range of the camera; points outside are dropped
+  double far_mm = 4500.0;
+
+  // Exponential smoothing of anchor and scale over video frames: 0 = none,
+  // towards 1 = slower. Only the live service passes a previous mapping.
+  double smoothing = 0.0;
+};
+
+}  // namespace lenslet

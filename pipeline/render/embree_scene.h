@@ -1,0 +1,61 @@
+#pragma once
+// The one place that talks to Embree 3 (every rtc* call is in
+// embree_scene.cpp), so that a move to Embree 4 stays local.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "pipeline/mesh/grid_mesh.h"
+
+namespace lenslet {
+
+// Sixteen rays in structure-of-arrays form, as Embree's packets want them.
+struct alignas(64) RayPacket16 {
+  int32_t valid[16];  // -1 = trace, 0 = skip
+  float org_x[16], org_y[16], org_z[16];
+  float dir_x[16], dir_y[16], dir_z[16];
+  float tnear[16], tfar[16];
+};
+
+struct alignas(64) HitPacket16 {
+  float t[16];         // +inf where nothing was hit
+  uint32_t prim[16];   // triangle index in the mesh's kept list
+  float u[16], v[16];  // barycentrics of the hit (Embree's convention)
+};
+
+enum class BuildQuality { Low, Medium, High };
+
+class RayScene {
+ public:
+  // threads: the Embree device's thread count ("threads=N"), matched to the
+  // render pool so that the two never oversubscribe the cores. Throws
+  // std::runtime_error when the device cannot be created.
+  explicit RayScene(int threads, BuildQuality quality = BuildQuality::Low);
+  ~RayScene();
+  RayScene(const RayScene&) = delete;
+  RayScene& operator=(const RayScene&) = delete;
+
+  // Shares (does not copy) the mesh's vertex and index arrays with Embree and
+  // rebuilds the acceleration structure; `mesh` must outlive the next
+  // tracing calls and stay unchanged until then.
+  void setMesh(const GridMesh& mesh);
+  bool empty() const { return triangles_ == 0; }
+
+  // Runs on: any thread, concurrently, after setMesh.
+  void intersect(const RayPacket16& rays, HitPacket16& hits) const;
+  // Single ray; returns the hit distance or +inf.
+  float intersect1(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,
+                   float tfar, uint32_t* prim = nullptr) const;
+
+  // The device's last error, empty if none.
+  std::string lastError() const;
+
+  struct Impl;  // Embree handles; public only so that the C error callback can reach it
+
+ private:
+  std::unique_ptr<Impl> impl_;
+  size_t triangles_ = 0;
+};
+
+}  // namespace lenslet

@@ -1,0 +1,190 @@
+#include "pipeline/render/polygon_eia_renderer.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace lenslet {
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// Slab test of the line o + t d against a box, for t in [t0, t1].
+bool lineHitsBox(const Vec3& o, const Vec3& d, const Aabb& box, double t0, double t1) {
+  const double os[3] = {o.x, o.y, o.z};
+  const double ds[3] = {d.x, d.y, d.z};
+  const double lo[3] = {box.lo.x, box.lo.y, box.lo.z};
+  const double hi[3] = {box.hi.x, box.hi.y, box.hi.z};
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(ds[a]) < 1e-12) {
+      if (os[a] < lo[a] || os[a] > hi[a]) {
+        return false;
+      }
+      continue;
+    }
+    double ta = (lo[a] - os[a]) / ds[a];
+    double tb = (hi[a] - os[a]) / ds[a];
+    if (ta > tb) {
+      std::swap(ta, tb);
+    }
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) {
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+PolygonEiaRenderer::PolygonEiaRenderer(const DisplayGeometry& display, const RenderSpec& spec)
+    : display_(display), spec_(spec) {}
+
+EiaRenderStats PolygonEiaRenderer::render(const RayScene& scene, const GridMesh& mesh,
+                                          const ColorSampler& color, ThreadPool& pool,
+                                          cv::Mat& eia) {
+  if (eia.type() != CV_8UC3 || eia.cols != display_.eiaWidth() ||
+      eia.rows != display_.eiaHeight()) {
+    throw std::invalid_argument("PolygonEiaRenderer: EIA buffer has the wrong size or type");
+  }
+  hits_.resize(static_cast<size_t>(eia.cols) * eia.rows);
+  const size_t lenses = static_cast<size_t>(display_.lensesX()) * display_.lensesY();
+  auto lensOf = [&](size_t k) {
+    return LensIndex{static_cast<int>(k % display_.lensesX()),
+                     static_cast<int>(k / display_.lensesX())};
+  };
+
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  std::atomic<size_t> rays{0}, hits{0};
+  pool.parallelFor(lenses, [&](size_t begin, size_t end) {
+    EiaRenderStats local;
+    for (size_t k = begin; k < end; ++k) {
+      traceLens(lensOf(k), scene, mesh.bounds, local);
+    }
+    rays += local.rays_traced;
+    hits += local.hits;
+  });
+  const auto t1 = Clock::now();
+  // Pixels outside every cell stay black; the shading pass fills the rest.
+  eia.setTo(cv::Scalar(0, 0, 0));
+  pool.parallelFor(lenses, [&](size_t begin, size_t end) {
+    for (size_t k = begin; k < end; ++k) {
+      shadeLens(lensOf(k), mesh, color, eia);
+    }
+  });
+  const auto t2 = Clock::now();
+
+  EiaRenderStats stats;
+  stats.rays_traced = rays.load();
+  stats.hits = hits.load();
+  stats.trace_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  stats.shade_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  return stats;
+}
+
+void PolygonEiaRenderer::traceLens(LensIndex lens, const RayScene& scene, const Aabb& bounds,
+                                   EiaRenderStats& stats) {
+  const PixelSpan cols = display_.columnSpan(lens.i);
+  const PixelSpan rows = display_.rowSpan(lens.j);
+  const Vec3 c = display_.lensCenter(lens);
+  const bool orthoscopic = spec_.pickup == Pickup::Orthoscopic;
+  const bool have_scene = !scene.empty() && !bounds.empty();
+  // Orthoscopic rays start in front of the model's front-most point.
+  const double front_z = bounds.hi.z + 1.0;
+  const int width = display_.eiaWidth();
+
+  RayPacket16 packet;
+  HitPacket16 hit;
+  size_t index[16];
+  for (int by = rows.begin; by < rows.end; by += 4) {
+    for (int bx = cols.begin; bx < cols.end; bx += 4) {
+      int active = 0;
+      for (int k = 0; k < 16; ++k) {
+        const int x = bx + (k & 3);
+        const int y = by + (k >> 2);
+        packet.valid[k] = 0;
+        if (x >= cols.end || y >= rows.end) {
+          continue;
+        }
+        index[k] = static_cast<size_t>(y) * width + x;
+        hits_[index[k]] = PixelHit{};
+        if (!have_scene) {
+          continue;
+        }
+        const Vec3 q = display_.pixelCenter({x, y});
+        const Vec3 d = normalized(c - q);
+        Vec3 o;
+        Vec3 dir;
+        if (orthoscopic) {
+          // L(t) = c + t d; start where z = front_z and trace back along -d,
+          // so the first hit is the surface nearest the viewer.
+          o = c + d * (front_z / d.z);
+          dir = -d;
+        } else {
+          o = c;
+          dir = d;
+        }
+        // Rays that cannot reach the model's bounds are not traced at all.
+        if (!lineHitsBox(o, dir, bounds, 0.0, 1e30)) {
+          continue;
+        }
+        packet.valid[k] = -1;
+        packet.org_x[k] = static_cast<float>(o.x);
+        packet.org_y[k] = static_cast<float>(o.y);
+        packet.org_z[k] = static_cast<float>(o.z);
+        packet.dir_x[k] = static_cast<float>(dir.x);
+        packet.dir_y[k] = static_cast<float>(dir.y);
+        packet.dir_z[k] = static_cast<float>(dir.z);
+        packet.tnear[k] = 0.0f;
+        packet.tfar[k] = kInf;
+        ++active;
+      }
+      if (active == 0) {
+        continue;
+      }
+      stats.rays_traced += static_cast<size_t>(active);
+      scene.intersect(packet, hit);
+      for (int k = 0; k < 16; ++k) {
+        if (packet.valid[k] == 0 || !(hit.t[k] < kInf)) {
+          continue;
+        }
+        ++stats.hits;
+        hits_[index[k]] = PixelHit{hit.prim[k], hit.u[k], hit.v[k]};
+      }
+    }
+  }
+}
+
+void PolygonEiaRenderer::shadeLens(LensIndex lens, const GridMesh& mesh, const ColorSampler& color,
+                                   cv::Mat& eia) const {
+  const PixelSpan cols = display_.columnSpan(lens.i);
+  const PixelSpan rows = display_.rowSpan(lens.j);
+  const cv::Vec3b background(spec_.background_rgb[2], spec_.background_rgb[1],
+                             spec_.background_rgb[0]);
+  const int width = display_.eiaWidth();
+  for (int y = rows.begin; y < rows.end; ++y) {
+    cv::Vec3b* dst = eia.ptr<cv::Vec3b>(y);
+    for (int x = cols.begin; x < cols.end; ++x) {
+      const PixelHit& h = hits_[static_cast<size_t>(y) * width + x];
+      dst[x] = background;
+      if (h.prim == PixelHit::kNoHit) {
+        continue;
+      }
+      // The hit point from its barycentrics on the kept triangle.
+      const uint32_t* tri = &mesh.triangles[3 * static_cast<size_t>(h.prim)];
+      const Vec3 p = mesh.vertex(tri[0]) * (1.0 - h.u - h.v) + mesh.vertex(tri[1]) * h.u +
+                     mesh.vertex(tri[2]) * h.v;
+      if (auto bgr = color.atDisplayPoint(p); bgr) {
+        dst[x] = cv::Vec3b((*bgr)[0], (*bgr)[1], (*bgr)[2]);
+      }
+    }
+  }
+}
+
+}  // namespace lenslet

@@ -1,0 +1,56 @@
+#pragma once
+// Ray-traces the EIA of a polygon model: one ray per panel pixel through its
+// lens centre (optics.md, "Rays of the EIA"), traced in packets of 4 x 4
+// pixels, with elemental images as the tiles of the thread pool.
+
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/mesh/grid_mesh.h"
+#include "pipeline/optics/display_geometry.h"
+#include "pipeline/render/color_sampler.h"
+#include "pipeline/render/embree_scene.h"
+#include "pipeline/render/render_spec.h"
+#include "pipeline/render/thread_pool.h"
+
+namespace lenslet {
+
+struct EiaRenderStats {
+  size_t rays_traced = 0;  // rays handed to Embree (others missed the model's bounds)
+  size_t hits = 0;
+  double trace_ms = 0;  // ray pass
+  double shade_ms = 0;  // colour lookup of the hits
+};
+
+// What the ray pass found for one EIA pixel.
+struct PixelHit {
+  uint32_t prim = kNoHit;  // kept-triangle index
+  float u = 0, v = 0;      // barycentrics
+  static constexpr uint32_t kNoHit = 0xFFFFFFFFu;
+};
+
+class PolygonEiaRenderer {
+ public:
+  PolygonEiaRenderer(const DisplayGeometry& display, const RenderSpec& spec);
+
+  // Renders into `eia` (CV_8UC3 BGR, eiaHeight x eiaWidth; may be a view into
+  // a panel-sized buffer). `scene` must hold `mesh`.
+  // Runs on: the calling thread plus the pool's workers.
+  // Two passes over the elemental images: rays first (hits into a buffer
+  // kept across frames), then shading, so that each can be timed and tuned.
+  EiaRenderStats render(const RayScene& scene, const GridMesh& mesh, const ColorSampler& color,
+                        ThreadPool& pool, cv::Mat& eia);
+
+ private:
+  void traceLens(LensIndex lens, const RayScene& scene, const Aabb& bounds,
+                 EiaRenderStats& stats);
+  void shadeLens(LensIndex lens, const GridMesh& mesh, const ColorSampler& color,
+                 cv::Mat& eia) const;
+
+  const DisplayGeometry& display_;
+  RenderSpec spec_;
+  std::vector<PixelHit> hits_;  // eiaWidth x eiaHeight, row-major
+};
+
+}  // namespace lenslet

@@ -1,0 +1,19 @@
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+namespace lenslet {
+
+enum class Pickup {
+  Orthoscopic,  // the viewer's nearest surface along each display ray (default)
+  Direct,       // the paper's camera-array pickup from the lens plane (pseudoscopic)
+};
+
+struct RenderSpec {
+  Pickup pickup = Pickup::Orthoscopic;
+  std::array<uint8_t, 3> background_rgb{0, 0, 0};
+  int threads = 0;  // 0 = one per online core
+};
+
+}  // namespace lenslet

@@ -1,0 +1,13 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+file(GLOB LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
+target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
+  GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
+# Tests find the shared data and our camera files through these.
+target_compile_definitions(lenslet_unit_tests PRIVATE
+  LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  LENSLET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(lenslet_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
