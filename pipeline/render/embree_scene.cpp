@@ -55,9 +55,11 @@ RayScene::RayScene(int threads, BuildQuality quality) : impl_(std::make_unique<I
   impl_->quality = toEmbree(quality);
   impl_->scene = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->scene, impl_->quality);
-  if (quality == BuildQuality::Low) {
-    rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_DYNAMIC);
-  }
+  // ROBUST: rays through a shared edge of two grid triangles must not slip
+  // between them (the grid is regular and rays are coherent, so they would).
+  rtcSetSceneFlags(impl_->scene, quality == BuildQuality::Low
+                                     ? RTC_SCENE_FLAG_DYNAMIC | RTC_SCENE_FLAG_ROBUST
+                                     : RTC_SCENE_FLAG_ROBUST);
 }
 
 RayScene::~RayScene() {

@@ -84,11 +84,12 @@ TEST(DisplayGeometry, ExactRatioAssignsPixelsByCellWithDrift) {
 TEST(DisplayGeometry, RayDirectionThroughLensCentre) {
   const DisplayGeometry d(paperSpec());
   // Pixel (0, 0): q = ((0.5 - 420) 5/28, (420 - 0.5) 5/28, -g) = (-74.91071, 74.91071, -13.03030)
-  // lens (0, 0) at (-72.5, 72.5, 0): c - q = (2.41071, -2.41071, 13.03030), |c - q| = 13.46895.
+  // lens (0, 0) at (-72.5, 72.5, 0): c - q = (2.410714, -2.410714, 13.030303),
+  // |c - q| = sqrt(2 * 5.811543 + 169.788797) = 13.468923.
   const Vec3 dir = *d.rayDirection({0, 0});
-  EXPECT_NEAR(dir.x, 2.410714 / 13.468945, 1e-6);
-  EXPECT_NEAR(dir.y, -2.410714 / 13.468945, 1e-6);
-  EXPECT_NEAR(dir.z, 13.030303 / 13.468945, 1e-6);
+  EXPECT_NEAR(dir.x, 2.410714 / 13.468923, 1e-6);
+  EXPECT_NEAR(dir.y, -2.410714 / 13.468923, 1e-6);
+  EXPECT_NEAR(dir.z, 13.030303 / 13.468923, 1e-6);
   // A pixel under the lens centre sends its light straight along +z... nearly:
   // pixel (434, 434) is the first pixel right/below the centre of lens (15, 15).
   const Vec3 q = d.pixelCenter({434, 434});

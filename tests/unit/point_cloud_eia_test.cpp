@@ -51,7 +51,7 @@ TEST(PointCloudEia, NearerPointWinsTheZBuffer) {
   PointCloud cloud;
   // Two points on one line through lens (15, 15)'s centre project to the same pixel there.
   const Vec3 c = d.lensCenter({15, 15});
-  const Vec3 dir = normalized(Vec3{0.3, 0.2, 1.0});
+  const Vec3 dir = normalized(Vec3{0.1, 0.05, 1.0});  // q - c = -(0.1, 0.05) g: inside the cell
   cloud.positions = {c + dir * 40.0, c + dir * 50.0};  // the second is nearer the viewer
   cloud.colors = {{255, 0, 0}, {0, 0, 255}};
   cv::Mat eia(d.eiaHeight(), d.eiaWidth(), CV_8UC3);

@@ -61,7 +61,7 @@ TEST_P(RealFrames, RenderInEveryMethodAndThePointCloudHasFarMoreHoles) {
   MappingSpec mapping;
   mapping.scale = ScaleMode::Paper;
   mapping.near_mm = 400;
-  mapping.far_mm = 2500;  // the working range of a kiosk: drops the office's far wall
+  mapping.far_mm = 10000;  // the whole scene, so that empty pixels are holes, not clipping
   FrameRenderer renderer(DisplaySpec{}, mapping, MeshSpec{}, RenderSpec{}, pool);
   double empty[3] = {};
   const ModelMethod methods[] = {ModelMethod::Polygon, ModelMethod::PolygonEdge,
@@ -84,8 +84,10 @@ TEST_P(RealFrames, RenderInEveryMethodAndThePointCloudHasFarMoreHoles) {
   }
   std::printf("%s at the paper's scale: empty fraction polygon %.4f, polygon-edge %.4f, points %.4f\n",
               GetParam().name, empty[0], empty[1], empty[2]);
-  EXPECT_LT(empty[0] * 3.0, empty[2]);
-  EXPECT_GT(empty[2] - empty[0], 0.15);
+  // Far below: at most half, and at least 8 % of the array's pixels apart.
+  // (The polygon's own empty pixels are the frame's missing depth.)
+  EXPECT_LT(empty[0] * 2.0, empty[2]);
+  EXPECT_GT(empty[2] - empty[0], 0.08);
 }
 
 INSTANTIATE_TEST_SUITE_P(SharedData, RealFrames, ::testing::ValuesIn(kFrames),

@@ -1,0 +1,24 @@
+#!/bin/sh
+# Installs what is missing, builds, and runs the whole test suite.
+# LENSLET_SANITIZE=address|thread builds into build-<sanitizer>/ instead and
+# runs the tests that the sanitizer is meant for.
+set -eu
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/scripts/setup-debian.sh"
+sanitize=${LENSLET_SANITIZE:-}
+if [ -n "$sanitize" ]; then
+  export LENSLET_BUILD_DIR="$root/build-$sanitize"
+  export LENSLET_BUILD_TYPE=RelWithDebInfo
+  "$root/scripts/build.sh" -DLENSLET_SANITIZE="$sanitize" -DLENSLET_BUILD_BENCHMARKS=OFF
+else
+  "$root/scripts/build.sh"
+fi
+build=${LENSLET_BUILD_DIR:-"$root/build"}
+cd "$build"
+# TSan: the threaded code of our own (pool, renderers); Embree's TBB builds
+# are not instrumented and would only add noise.
+if [ "$sanitize" = thread ]; then
+  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|Ciir'
+else
+  ctest --output-on-failure -j"$(nproc)"
+fi
