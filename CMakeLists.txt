@@ -11,7 +11,6 @@ endif()
 
 option(LENSLET_WERROR "Treat compiler warnings as errors" ON)
 option(LENSLET_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(LENSLET_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
 set(LENSLET_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
 set_property(CACHE LENSLET_SANITIZE PROPERTY STRINGS "" address thread)
 

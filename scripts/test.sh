@@ -9,7 +9,7 @@ sanitize=${LENSLET_SANITIZE:-}
 if [ -n "$sanitize" ]; then
   export LENSLET_BUILD_DIR="$root/build-$sanitize"
   export LENSLET_BUILD_TYPE=RelWithDebInfo
-  "$root/scripts/build.sh" -DLENSLET_SANITIZE="$sanitize" -DLENSLET_BUILD_BENCHMARKS=OFF
+  "$root/scripts/build.sh" -DLENSLET_SANITIZE="$sanitize"
 else
   "$root/scripts/build.sh"
 fi

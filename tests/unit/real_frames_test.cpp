@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <ostream>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -32,6 +33,9 @@ const RealFrame kFrames[] = {
     {"tum-fr3-office", "tum-fr3-office.toml", "tum-fr3-office/depth.png", 5000,
      "tum-fr3-office/color.png"},
 };
+
+// Names the frame in test output instead of dumping its bytes.
+void PrintTo(const RealFrame& f, std::ostream* os) { *os << f.name; }
 
 RgbdFrame load(const RealFrame& f) {
   const std::string data = std::string(LENSLET_SHARED_DATA_DIR) + "/rgbd/";
