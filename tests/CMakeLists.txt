@@ -11,3 +11,8 @@ target_compile_definitions(lenslet_unit_tests PRIVATE
   LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   LENSLET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 gtest_discover_tests(lenslet_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+
+# End-to-end tests of the lenslet command line (tests/cli/lenslet_cli_test.sh).
+add_test(NAME lenslet_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lenslet_cli_test.sh
+  $<TARGET_FILE:lenslet> ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/../shared/data)
+set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 300)

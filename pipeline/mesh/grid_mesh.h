@@ -19,16 +19,27 @@ struct Aabb {
   void extend(const Vec3& p);
 };
 
+// The topology (every grid triangle) is fixed for a depth resolution, so that
+// the ray-tracing structure can be refitted from frame to frame instead of
+// rebuilt; which triangles a frame keeps is a per-triangle mask.
 struct GridMesh {
   int width = 0;   // depth grid size
   int height = 0;
-  std::vector<float> positions;       // 3 floats per vertex, display frame, mm (+1 pad for Embree)
-  std::vector<uint8_t> vertex_valid;  // 1 where the depth pixel gave a vertex
-  std::vector<uint32_t> triangles;    // 3 vertex indices per kept triangle
-  Aabb bounds;                        // of all valid vertices (covers every kept triangle)
+  // 3 floats per vertex, display frame, mm (+1 pad: Embree reads 16 bytes).
+  // A vertex without depth sits on a valid neighbour, so that the triangles
+  // it spoils stay small for the acceleration structure.
+  std::vector<float> positions;
+  std::vector<uint8_t> vertex_valid;    // 1 where the depth pixel gave a vertex
+  std::vector<uint32_t> triangles;      // 3 vertex indices per grid triangle (fixed)
+  std::vector<uint8_t> triangle_kept;   // 1 per grid triangle: part of this frame's model
+  size_t kept_count = 0;
+  Aabb bounds;  // of all valid vertices (covers every kept triangle)
 
   size_t vertexCount() const { return static_cast<size_t>(width) * height; }
-  size_t triangleCount() const { return triangles.size() / 3; }
+  size_t gridTriangleCount() const { return triangles.size() / 3; }
+  size_t triangleCount() const { return kept_count; }  // kept triangles
+  // The kept triangles' indices (3 per triangle), e.g. for export.
+  std::vector<uint32_t> keptTriangles() const;
   Vec3 vertex(size_t i) const {
     return {positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]};
   }

@@ -17,6 +17,11 @@ struct RayScene::Impl {
   RTCGeometry geometry = nullptr;
   unsigned geometry_id = RTC_INVALID_GEOMETRY_ID;
   RTCBuildQuality quality = RTC_BUILD_QUALITY_LOW;
+  // What the geometry was made for; a change means a new geometry.
+  const float* positions = nullptr;
+  const uint32_t* indices = nullptr;
+  size_t vertices = 0;
+  size_t grid_triangles = 0;
   mutable std::mutex error_mutex;
   std::string last_error;
 };
@@ -36,10 +41,25 @@ RTCBuildQuality toEmbree(BuildQuality q) {
       return RTC_BUILD_QUALITY_LOW;
     case BuildQuality::Medium:
       return RTC_BUILD_QUALITY_MEDIUM;
-    case BuildQuality::High:
-      return RTC_BUILD_QUALITY_HIGH;
+    case BuildQuality::Refit:
+      return RTC_BUILD_QUALITY_REFIT;
   }
   return RTC_BUILD_QUALITY_LOW;
+}
+
+// Rejects hits on grid triangles that this frame's model does not keep
+// (invalid vertex, or cut by the edge-aware rule), so the topology can stay
+// fixed. Called by Embree only for candidate hits, which are mostly kept.
+void skipDroppedTriangles(const RTCFilterFunctionNArguments* args) {
+  const auto* kept = static_cast<const uint8_t*>(args->geometryUserPtr);
+  for (unsigned k = 0; k < args->N; ++k) {
+    if (args->valid[k] != -1) {
+      continue;
+    }
+    if (kept[RTCHitN_primID(args->hit, args->N, k)] == 0) {
+      args->valid[k] = 0;
+    }
+  }
 }
 
 }  // namespace
@@ -54,12 +74,14 @@ RayScene::RayScene(int threads, BuildQuality quality) : impl_(std::make_unique<I
   rtcSetDeviceErrorFunction(impl_->device, onDeviceError, impl_.get());
   impl_->quality = toEmbree(quality);
   impl_->scene = rtcNewScene(impl_->device);
-  rtcSetSceneBuildQuality(impl_->scene, impl_->quality);
-  // ROBUST: rays through a shared edge of two grid triangles must not slip
-  // between them (the grid is regular and rays are coherent, so they would).
-  rtcSetSceneFlags(impl_->scene, quality == BuildQuality::Low
-                                     ? RTC_SCENE_FLAG_DYNAMIC | RTC_SCENE_FLAG_ROBUST
-                                     : RTC_SCENE_FLAG_ROBUST);
+  // A LOW-quality scene is two-level, which is what lets the geometry's own
+  // quality (LOW rebuild or REFIT) apply. ROBUST: rays through a shared edge
+  // of two grid triangles must not slip between them (the grid is regular
+  // and the rays coherent, so some would).
+  const bool dynamic = quality != BuildQuality::Medium;
+  rtcSetSceneBuildQuality(impl_->scene, dynamic ? RTC_BUILD_QUALITY_LOW : RTC_BUILD_QUALITY_MEDIUM);
+  rtcSetSceneFlags(impl_->scene, dynamic ? RTC_SCENE_FLAG_DYNAMIC | RTC_SCENE_FLAG_ROBUST
+                                         : RTC_SCENE_FLAG_ROBUST);
 }
 
 RayScene::~RayScene() {
@@ -75,24 +97,45 @@ RayScene::~RayScene() {
 }
 
 void RayScene::setMesh(const GridMesh& mesh) {
-  if (impl_->geometry != nullptr) {
-    rtcDetachGeometry(impl_->scene, impl_->geometry_id);
-    rtcReleaseGeometry(impl_->geometry);
-    impl_->geometry = nullptr;
+  Impl& m = *impl_;
+  const bool same_arrays = m.geometry != nullptr && m.positions == mesh.positions.data() &&
+                           m.indices == mesh.triangles.data() &&
+                           m.vertices == mesh.vertexCount() &&
+                           m.grid_triangles == mesh.gridTriangleCount();
+  const bool refit = same_arrays && m.quality == RTC_BUILD_QUALITY_REFIT &&
+                     refits_since_build_ < kRefitsPerRebuild;
+  if (!refit && m.geometry != nullptr) {
+    rtcDetachGeometry(m.scene, m.geometry_id);
+    rtcReleaseGeometry(m.geometry);
+    m.geometry = nullptr;
   }
   triangles_ = mesh.triangleCount();
-  if (triangles_ > 0) {
-    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    rtcSetGeometryBuildQuality(geom, impl_->quality);
+  last_was_refit_ = refit;
+  if (refit) {
+    ++refits_since_build_;
+    rtcUpdateGeometryBuffer(m.geometry, RTC_BUFFER_TYPE_VERTEX, 0);
+  } else if (mesh.gridTriangleCount() > 0) {
+    refits_since_build_ = 0;
+    RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetGeometryBuildQuality(geom, m.quality);
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
                                mesh.positions.data(), 0, 3 * sizeof(float), mesh.vertexCount());
     rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                               mesh.triangles.data(), 0, 3 * sizeof(uint32_t), triangles_);
-    rtcCommitGeometry(geom);
-    impl_->geometry_id = rtcAttachGeometry(impl_->scene, geom);
-    impl_->geometry = geom;
+                               mesh.triangles.data(), 0, 3 * sizeof(uint32_t),
+                               mesh.gridTriangleCount());
+    rtcSetGeometryIntersectFilterFunction(geom, skipDroppedTriangles);
+    m.geometry_id = rtcAttachGeometry(m.scene, geom);
+    m.geometry = geom;
+    m.positions = mesh.positions.data();
+    m.indices = mesh.triangles.data();
+    m.vertices = mesh.vertexCount();
+    m.grid_triangles = mesh.gridTriangleCount();
   }
-  rtcCommitScene(impl_->scene);
+  if (m.geometry != nullptr) {
+    rtcSetGeometryUserData(m.geometry, const_cast<uint8_t*>(mesh.triangle_kept.data()));
+    rtcCommitGeometry(m.geometry);
+  }
+  rtcCommitScene(m.scene);
   const std::string error = lastError();
   if (!error.empty()) {
     throw std::runtime_error("building the ray-tracing scene failed: " + error);

@@ -24,23 +24,32 @@ struct alignas(64) HitPacket16 {
   float u[16], v[16];  // barycentrics of the hit (Embree's convention)
 };
 
-enum class BuildQuality { Low, Medium, High };
+// Low and Medium rebuild the structure every frame; Refit builds once and then
+// only refits it to the new vertex positions (the grid's topology is fixed),
+// with a full rebuild every kRefitsPerRebuild frames so that its quality
+// does not drift as the subject moves.
+enum class BuildQuality { Low, Medium, Refit };
 
 class RayScene {
  public:
   // threads: the Embree device's thread count ("threads=N"), matched to the
   // render pool so that the two never oversubscribe the cores. Throws
   // std::runtime_error when the device cannot be created.
-  explicit RayScene(int threads, BuildQuality quality = BuildQuality::Low);
+  explicit RayScene(int threads, BuildQuality quality = BuildQuality::Refit);
   ~RayScene();
   RayScene(const RayScene&) = delete;
   RayScene& operator=(const RayScene&) = delete;
 
+  static constexpr int kRefitsPerRebuild = 30;
+
   // Shares (does not copy) the mesh's vertex and index arrays with Embree and
-  // rebuilds the acceleration structure; `mesh` must outlive the next
-  // tracing calls and stay unchanged until then.
+  // refits or rebuilds the acceleration structure. Triangles the mesh does
+  // not keep are skipped by an intersection filter. `mesh` must outlive the
+  // next tracing calls and stay unchanged until then.
   void setMesh(const GridMesh& mesh);
   bool empty() const { return triangles_ == 0; }
+  // True when the last setMesh refitted instead of building from scratch.
+  bool lastUpdateWasRefit() const { return last_was_refit_; }
 
   // Runs on: any thread, concurrently, after setMesh.
   void intersect(const RayPacket16& rays, HitPacket16& hits) const;
@@ -56,6 +65,8 @@ class RayScene {
  private:
   std::unique_ptr<Impl> impl_;
   size_t triangles_ = 0;
+  int refits_since_build_ = 0;
+  bool last_was_refit_ = false;
 };
 
 }  // namespace lenslet

@@ -40,7 +40,7 @@ RgbdFrame heightFieldFrame(const std::function<double(double, double)>& height,
     for (int u = 0; u < camera.width; ++u) {
       const Vec3 r = camera.unprojectRay({double(u), double(v)});
       double z = height(0, 0);
-      for (int it = 0; it < 50; ++it) {
+      for (int it = 0; it < 15; ++it) {  // converges fast: the surfaces are gentle
         z = height(r.x * z, r.y * z);
       }
       frame.depth_mm.at<float>(v, u) = static_cast<float>(z);

@@ -136,8 +136,9 @@ int runRender(const RenderOptions& o) {
     const GridMesh& mesh = renderer.mesh();
     const ColorSampler color(frame->camera, frame->color, result.mapping);
     const std::vector<uint8_t> rgb = meshVertexColorsRgb(mesh, color);
+    const std::vector<uint32_t> faces = mesh.keptTriangles();
     auto written = writePlyMesh(o.mesh_out, std::span(mesh.positions.data(), 3 * mesh.vertexCount()),
-                                rgb, mesh.triangles);
+                                rgb, faces);
     if (!written) {
       reportError(cmd, written.error().message);
       return kExitFailure;
