@@ -494,31 +494,45 @@ report "psnr with a missing image: exit 1, message names the path"
 nodir=$TMP/no_such_folder
 render --out "$nodir/eia.png"
 expect_rc 1
-expect_stderr "'$nodir/eia.png'" "'$nodir'" "does not exist"
+expect_stderr "$nodir/eia.png" "$nodir" "does not exist"
 expect_no_file "$nodir"
 report "render --out into a missing folder: exit 1, message names the path and the folder"
 
 render --out "$X" --panel-out "$nodir/panel.png"
 expect_rc 1
-expect_stderr "'$nodir/panel.png'" "does not exist"
-report "render --panel-out into a missing folder: exit 1, message names the path"
+expect_stderr "$nodir/panel.png" "does not exist"
+expect_no_file "$X"
+report "render --panel-out into a missing folder: exit 1 before any work, no EIA left behind"
 rm -f "$X"
 
 render --out "$X" --mesh-out "$nodir/mesh.ply"
 expect_rc 1
-expect_stderr "'$nodir/mesh.ply'" "does not exist"
-report "render --mesh-out into a missing folder: exit 1, message names the path"
+expect_stderr "$nodir/mesh.ply" "does not exist"
+expect_no_file "$X"
+report "render --mesh-out into a missing folder: exit 1 before any work, no EIA left behind"
 rm -f "$X"
 
 run ciir --eia "$TMP/eia_default.png" --z 43 --out "$nodir/ciir.png"
 expect_rc 1
-expect_stderr "lenslet ciir:" "'$nodir/ciir.png'" "does not exist"
+expect_stderr "lenslet ciir:" "$nodir/ciir.png" "does not exist"
 report "ciir --out into a missing folder: exit 1, message names the path"
 
 run bench --frames 1 --data "$nodir"
 expect_rc 2
 expect_stderr "--data" "$nodir"
 report "bench --data of a missing folder: exit 2, message names the path"
+
+run ciir --eia "$TMP/eia_default.png" --z nan --out "$TMP/nan.png"
+expect_rc 2
+expect_stderr "--z" "nan"
+expect_no_file "$TMP/nan.png"
+report "ciir --z nan is refused as a bad option value"
+
+render --out "$TMP/zero.png" --preset 0
+expect_rc 2
+expect_stderr "--preset"
+expect_no_file "$TMP/zero.png"
+report "render --preset 0 (the lens plane) is refused"
 
 # No command above may have ended in the catch-all of main().
 LAST_CMD=

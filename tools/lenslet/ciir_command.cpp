@@ -27,6 +27,10 @@ int runCiir(const CiirOptions& o) {
     reportError(cmd, config.error().message);
     return kExitFailure;
   }
+  if (auto ok = checkOutputPath(o.out, "--out"); !ok) {
+    reportError(cmd, ok.error().message);
+    return kExitFailure;
+  }
   const DisplayGeometry display(config->display);
   auto eia = loadEiaImage(o.eia);
   if (!eia) {
@@ -60,7 +64,7 @@ Runner addCiirCommand(CLI::App& app) {
   sub->add_option("--eia", o->eia, "EIA image (PNG) rendered for this configuration")->required();
   sub->add_option("--z", o->z_mm, "Reconstruction distance in front of the lens array, mm")
       ->required()
-      ->check(CLI::Range(0.1, 1000.0));
+      ->check(finiteNumber(0.1, 1000.0));
   sub->add_option("--out", o->out, "Output image (PNG)")->required();
   return [o] { return runCiir(*o); };
 }

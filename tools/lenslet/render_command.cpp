@@ -84,6 +84,15 @@ int runRender(const RenderOptions& o) {
                                    ? cfg.presets.at(static_cast<size_t>(cfg.start_preset)).depth_mm
                                    : o.preset_mm;
 
+  // Refuse unwritable outputs before the work, so that nothing is half written.
+  for (const auto& [path, option] : {std::pair{o.out, "--out"}, std::pair{o.panel_out, "--panel-out"},
+                                     std::pair{o.mesh_out, "--mesh-out"}}) {
+    if (auto ok = checkOutputPath(path, option); !ok) {
+      reportError(cmd, ok.error().message);
+      return kExitFailure;
+    }
+  }
+
   auto camera = loadCameraFile(o.camera);
   if (!camera) {
     reportError(cmd, camera.error().message);
@@ -161,14 +170,15 @@ Runner addRenderCommand(CLI::App& app) {
   sub->add_option("--depth", o->depth, "Depth image: 16-bit single-channel PNG, 0 = no depth")
       ->required();
   sub->add_option("--depth-scale", o->depth_scale, "Depth units per metre (1000 = millimetres)")
-      ->check(CLI::Range(1e-6, 1e9));
+      ->check(finiteNumber(1e-6, 1e9));
   sub->add_option("--color", o->color, "Colour image: 8-bit PNG or JPEG at the camera file's size")
       ->required();
   sub->add_option("--method", o->method, "Model: polygon, polygon-edge or points")
       ->check(CLI::IsMember({"polygon", "polygon-edge", "points"}));
   sub->add_option("--preset", o->preset_mm,
-                  "Depth plane z_c in mm for the subject's centre (default: the start preset)")
-      ->check(CLI::Range(-500.0, 500.0));
+                  "Depth plane z_c in mm (not a preset number) for the subject's centre; "
+                  "default: the configuration's start preset")
+      ->check(finiteNumber(-500.0, 500.0, false));
   sub->add_option("--scale", o->scale,
                   "Lateral scale: fill (subject fills the array) or paper (optics.md); "
                   "default: the configuration's")
