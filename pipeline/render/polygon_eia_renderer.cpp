@@ -13,8 +13,9 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-// Slab test of the line o + t d against a box, for t in [t0, t1].
-bool lineHitsBox(const Vec3& o, const Vec3& d, const Aabb& box, double t0, double t1) {
+// Slab test of the line o + t d against a box, for t in [t0, t1]; on success
+// [t0, t1] is narrowed to the part inside the box.
+bool lineHitsBox(const Vec3& o, const Vec3& d, const Aabb& box, double& t0, double& t1) {
   const double os[3] = {o.x, o.y, o.z};
   const double ds[3] = {d.x, d.y, d.z};
   const double lo[3] = {box.lo.x, box.lo.y, box.lo.z};
@@ -131,7 +132,8 @@ void PolygonEiaRenderer::traceLens(LensIndex lens, const RayScene& scene, const 
           dir = d;
         }
         // Rays that cannot reach the model's bounds are not traced at all.
-        if (!lineHitsBox(o, dir, bounds, 0.0, 1e30)) {
+        double t_in = 0.0, t_out = 1e30;
+        if (!lineHitsBox(o, dir, bounds, t_in, t_out)) {
           continue;
         }
         packet.valid[k] = -1;
@@ -141,8 +143,10 @@ void PolygonEiaRenderer::traceLens(LensIndex lens, const RayScene& scene, const 
         packet.dir_x[k] = static_cast<float>(dir.x);
         packet.dir_y[k] = static_cast<float>(dir.y);
         packet.dir_z[k] = static_cast<float>(dir.z);
-        packet.tnear[k] = 0.0f;
-        packet.tfar[k] = kInf;
+        // Only the stretch inside the model's box can hit (1 mm of slack
+        // for float rounding); a short segment lets Embree cull more nodes.
+        packet.tnear[k] = static_cast<float>(std::max(0.0, t_in - 1.0));
+        packet.tfar[k] = static_cast<float>(t_out + 1.0);
         ++active;
       }
       if (active == 0) {
