@@ -6,6 +6,7 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -22,6 +23,7 @@ struct RayScene::Impl {
   const uint32_t* indices = nullptr;
   size_t vertices = 0;
   size_t grid_triangles = 0;
+  std::vector<RTCGeometry> static_geometries;
   mutable std::mutex error_mutex;
   std::string last_error;
 };
@@ -85,9 +87,7 @@ RayScene::RayScene(int threads, BuildQuality quality) : impl_(std::make_unique<I
 }
 
 RayScene::~RayScene() {
-  if (impl_->geometry != nullptr) {
-    rtcReleaseGeometry(impl_->geometry);
-  }
+  releaseGeometries();
   if (impl_->scene != nullptr) {
     rtcReleaseScene(impl_->scene);
   }
@@ -96,8 +96,86 @@ RayScene::~RayScene() {
   }
 }
 
+void RayScene::releaseGeometries() {
+  Impl& m = *impl_;
+  if (m.geometry != nullptr) {
+    rtcDetachGeometry(m.scene, m.geometry_id);
+    rtcReleaseGeometry(m.geometry);
+    m.geometry = nullptr;
+  }
+  for (size_t k = 0; k < m.static_geometries.size(); ++k) {
+    rtcDetachGeometry(m.scene, static_cast<unsigned>(k));
+    rtcReleaseGeometry(m.static_geometries[k]);
+  }
+  m.static_geometries.clear();
+}
+
+void RayScene::setStaticMeshes(std::span<const TriangleMeshView> meshes) {
+  Impl& m = *impl_;
+  releaseGeometries();
+  triangles_ = 0;
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const TriangleMeshView& mesh = meshes[k];
+    RTCGeometry geom = rtcNewGeometry(m.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetGeometryBuildQuality(geom, RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, mesh.positions,
+                               0, 3 * sizeof(float), mesh.vertex_count);
+    rtcSetSharedGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, mesh.indices, 0,
+                               3 * sizeof(uint32_t), mesh.triangle_count);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometryByID(m.scene, geom, static_cast<unsigned>(k));
+    m.static_geometries.push_back(geom);
+    triangles_ += mesh.triangle_count;
+  }
+  // A later setMesh must not take this scene for its own grid.
+  m.positions = nullptr;
+  rtcCommitScene(m.scene);
+  const std::string error = lastError();
+  if (!error.empty()) {
+    throw std::runtime_error("building the static ray-tracing scene failed: " + error);
+  }
+}
+
+RayHit RayScene::intersectHit(float ox, float oy, float oz, float dx, float dy, float dz,
+                              float tnear, float tfar) const {
+  RayHit out;
+  if (empty()) {
+    return out;
+  }
+  RTCRayHit rh{};
+  rh.ray.org_x = ox;
+  rh.ray.org_y = oy;
+  rh.ray.org_z = oz;
+  rh.ray.dir_x = dx;
+  rh.ray.dir_y = dy;
+  rh.ray.dir_z = dz;
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = tfar;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  rtcIntersect1(impl_->scene, &context, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
+    return out;
+  }
+  out.t = rh.ray.tfar;
+  out.geometry = rh.hit.geomID;
+  out.prim = rh.hit.primID;
+  out.u = rh.hit.u;
+  out.v = rh.hit.v;
+  out.ng_x = rh.hit.Ng_x;
+  out.ng_y = rh.hit.Ng_y;
+  out.ng_z = rh.hit.Ng_z;
+  return out;
+}
+
 void RayScene::setMesh(const GridMesh& mesh) {
   Impl& m = *impl_;
+  if (!m.static_geometries.empty()) {
+    releaseGeometries();
+  }
   const bool same_arrays = m.geometry != nullptr && m.positions == mesh.positions.data() &&
                            m.indices == mesh.triangles.data() &&
                            m.vertices == mesh.vertexCount() &&

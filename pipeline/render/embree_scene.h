@@ -3,6 +3,8 @@
 // embree_scene.cpp), so that a move to Embree 4 stays local.
 
 #include <cstdint>
+#include <limits>
+#include <span>
 #include <memory>
 #include <string>
 
@@ -22,6 +24,26 @@ struct alignas(64) HitPacket16 {
   float t[16];         // +inf where nothing was hit
   uint32_t prim[16];   // triangle index in the mesh's kept list
   float u[16], v[16];  // barycentrics of the hit (Embree's convention)
+};
+
+// A triangle mesh owned by the caller, for static scenes (the simulator's
+// world). positions: 3 floats per vertex plus one padding float at the end
+// (Embree reads 16 bytes for the last vertex); indices: 3 per triangle.
+struct TriangleMeshView {
+  const float* positions = nullptr;
+  size_t vertex_count = 0;
+  const uint32_t* indices = nullptr;
+  size_t triangle_count = 0;
+};
+
+// One ray's closest hit with what a shader needs.
+struct RayHit {
+  float t = std::numeric_limits<float>::infinity();
+  uint32_t geometry = 0xFFFFFFFFu;  // index of the mesh in setStaticMeshes
+  uint32_t prim = 0;                // triangle within that mesh
+  float u = 0, v = 0;               // barycentrics (Embree's convention)
+  float ng_x = 0, ng_y = 0, ng_z = 0;  // geometric normal, not normalised
+  bool hit() const { return geometry != 0xFFFFFFFFu; }
 };
 
 // Low and Medium rebuild the structure every frame; Refit builds once and then
@@ -51,6 +73,16 @@ class RayScene {
   // True when the last setMesh refitted instead of building from scratch.
   bool lastUpdateWasRefit() const { return last_was_refit_; }
 
+  // Replaces the scene with static meshes (geometry id = index in `meshes`),
+  // built once at MEDIUM quality, no filter. The arrays are shared, not
+  // copied: they must outlive the tracing calls.
+  void setStaticMeshes(std::span<const TriangleMeshView> meshes);
+
+  // Closest hit of one ray with the static meshes (or the grid mesh).
+  // Runs on: any thread, concurrently.
+  RayHit intersectHit(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,
+                      float tfar) const;
+
   // Runs on: any thread, concurrently, after setMesh.
   void intersect(const RayPacket16& rays, HitPacket16& hits) const;
   // Single ray; returns the hit distance or +inf.
@@ -63,6 +95,8 @@ class RayScene {
   struct Impl;  // Embree handles; public only so that the C error callback can reach it
 
  private:
+  void releaseGeometries();
+
   std::unique_ptr<Impl> impl_;
   size_t triangles_ = 0;
   int refits_since_build_ = 0;
