@@ -15,10 +15,12 @@ else
 fi
 build=${LENSLET_BUILD_DIR:-"$root/build"}
 cd "$build"
-# TSan: the threaded code of our own (pool, renderers); Embree's TBB builds
-# are not instrumented and would only add noise.
+# TSan: the threaded code (pool, renderers, the ray scene). Debian's Embree
+# and TBB are not instrumented; tests/sanitizers/tsan.supp silences their
+# internals.
 if [ "$sanitize" = thread ]; then
-  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|Ciir'
+  export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1"
+  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi
