@@ -21,13 +21,14 @@ bool sameIntrinsics(const Intrinsics& a, const Intrinsics& b) {
 }  // namespace
 
 FrameRenderer::FrameRenderer(const DisplaySpec& display, const MappingSpec& mapping,
-                             const MeshSpec& mesh, const RenderSpec& render, ThreadPool& pool)
+                             const MeshSpec& mesh, const RenderSpec& render, ThreadPool& pool,
+                             BuildQuality build)
     : display_(display),
       mapping_spec_(mapping),
       mesh_spec_(mesh),
       render_spec_(render),
       pool_(pool),
-      scene_(pool.threadCount()),
+      scene_(pool.threadCount(), build),
       polygon_(display_, render),
       points_(display_, render) {}
 

@@ -48,7 +48,8 @@ class FrameRenderer {
   // The pool's thread count also sets the Embree device's, so the two never
   // compete for cores.
   FrameRenderer(const DisplaySpec& display, const MappingSpec& mapping, const MeshSpec& mesh,
-                const RenderSpec& render, ThreadPool& pool);
+                const RenderSpec& render, ThreadPool& pool,
+                BuildQuality build = BuildQuality::Refit);
 
   const DisplayGeometry& display() const { return display_; }
 

@@ -84,6 +84,18 @@ int runBench(const BenchOptions& o) {
     const FrameResult r = renderer.render(*frame, ModelMethod::Points, z_c, points_eia);
     stages["point_cloud_eia"].push_back(r.timings.points_ms + r.timings.mesh_ms);
   }
+  // The same frames with the structure rebuilt every frame instead of
+  // refitted, for the ratio below.
+  std::vector<double> rebuild_ms, rebuild_ray_ms;
+  {
+    FrameRenderer rebuilding(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool, BuildQuality::Low);
+    rebuilding.render(*frame, ModelMethod::Polygon, z_c, points_eia);
+    for (int k = 0; k < std::max(3, o.frames / 3); ++k) {
+      const FrameResult r = rebuilding.render(*frame, ModelMethod::Polygon, z_c, points_eia);
+      rebuild_ms.push_back(r.timings.build_ms);
+      rebuild_ray_ms.push_back(r.timings.trace_ms);
+    }
+  }
   const DisplayGeometry& display = renderer.display();
   for (int k = 0; k < std::max(3, o.frames / 3); ++k) {
     const auto t = std::chrono::steady_clock::now();
@@ -98,6 +110,13 @@ int runBench(const BenchOptions& o) {
   for (const char* name : {"mapping", "mesh", "bvh_build", "ray_pass", "shading", "point_cloud_eia", "ciir"}) {
     fmt::print("stage={} median_ms={:.2f}\n", name, median(stages[name]));
   }
+  // Ratios measured in this run, so that they hold on any machine.
+  fmt::print("ratio refit_vs_low_rebuild build={:.2f} ray_pass={:.2f}\n",
+             median(stages["bvh_build"]) / median(rebuild_ms),
+             median(stages["ray_pass"]) / median(rebuild_ray_ms));
+  fmt::print("ratio rays_traced_vs_pixels={:.3f}\n",
+             static_cast<double>(rays) /
+                 static_cast<double>(static_cast<size_t>(display.eiaWidth()) * display.eiaHeight()));
   const double f = median(frame_ms);
   fmt::print("frame_ms={:.2f} fps={:.1f}\n", f, 1000.0 / f);
   return kExitOk;

@@ -19,5 +19,6 @@ Runner addRenderCommand(CLI::App& app);
 Runner addCiirCommand(CLI::App& app);
 Runner addPsnrCommand(CLI::App& app);
 Runner addBenchCommand(CLI::App& app);
+Runner addEvalCommand(CLI::App& app);
 
 }  // namespace lenslet::tool

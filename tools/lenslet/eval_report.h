@@ -1,0 +1,44 @@
+#pragma once
+// The written results of `lenslet eval`: CSV, a Markdown table laid out like
+// the source paper's Fig. 14 with its values beside ours, a bar plot and a
+// contact sheet of EIAs and reconstructions.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/core/result.h"
+
+namespace lenslet::tool {
+
+struct EvalRow {
+  std::string scene;   // basic, complicated, multi
+  double plane_mm = 0;  // 32, 43, 53
+  std::string method;  // points, polygon, polygon-edge
+  double psnr_db = 0;
+  double ssim = 0;
+};
+
+// The paper's Fig. 14 values (dB) for its three objects, in the order of our
+// built-in scenes; nullopt for methods the paper did not measure.
+std::optional<double> paperPsnr(const std::string& scene, double plane_mm, const std::string& method);
+
+Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows);
+Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& rows,
+                            const std::string& settings);
+// Grouped bars per (scene, plane), one colour per method, the paper's values
+// as ticks.
+cv::Mat plotResults(const std::vector<EvalRow>& rows);
+
+struct SheetTile {
+  std::string label;
+  cv::Mat image;  // CV_8UC3
+};
+// Rows of labelled tiles, each scaled to tile_px wide.
+cv::Mat contactSheet(const std::vector<std::vector<SheetTile>>& rows, int tile_px,
+                     const std::string& title);
+
+}  // namespace lenslet::tool
