@@ -44,6 +44,8 @@ find_package(CLI11 REQUIRED)
 
 add_subdirectory(pipeline)
 add_subdirectory(config)
+add_subdirectory(hal)
+add_subdirectory(sim)
 add_subdirectory(tools/lenslet)
 
 if(LENSLET_BUILD_TESTS)

@@ -5,6 +5,7 @@ file(GLOB LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
   ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
 target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
+  lenslet_hal lenslet_sim_world lenslet_sim_hal
   GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
 # Tests find the shared data and our camera files through these.
 target_compile_definitions(lenslet_unit_tests PRIVATE
@@ -16,3 +17,8 @@ gtest_discover_tests(lenslet_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 add_test(NAME lenslet_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lenslet_cli_test.sh
   $<TARGET_FILE:lenslet> ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/../shared/data)
 set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 300)
+
+# The paper's evaluation on the simulated Kinect v2, reduced for CI.
+add_test(NAME lenslet_eval_quick COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick_test.sh
+  $<TARGET_FILE:lenslet>)
+set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)

@@ -89,9 +89,9 @@ int runEval(const EvalOptions& o) {
       reportError(cmd, scene.error().message);
       return kExitFailure;
     }
-    const sim::WorldTracer world(*scene, 0.0, pool.threadCount());
     sim::SimulatedKinect2 kinect(*scene, *kinect_spec, pool.threadCount());
-    RgbdFrame frame = kinect.capture(0.0, 1);
+    const RgbdFrame frame = kinect.capture(0.0, 1);
+    const sim::WorldTracer& world = kinect.world();  // the scene at the capture's time
     cfg.mapping.fixed_anchor_mm = world.subjectCentre();
     FrameRenderer renderer(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool);
     const bool make_sheet = scene_name == o.sheet_scene;
@@ -116,8 +116,11 @@ int runEval(const EvalOptions& o) {
         rows.push_back({scene_name, z, m.name, psnrDb(rec, truth), ssimLuma(rec, truth)});
         ciir_row.push_back({fmt::format("{}, CIIR {:g} mm", m.name, z), rec});
         if (!o.quick) {
-          writeImage(fs::path(o.out) / fmt::format("{}-{:g}mm-{}-eia.png", scene_name, z, m.name),
-                     eias[m.name]);
+          const fs::path file = fs::path(o.out) / fmt::format("{}-{:g}mm-{}-eia.png", scene_name, z, m.name);
+          if (auto s = writeImage(file, eias[m.name]); !s) {
+            reportError(cmd, s.error().message);
+            return kExitFailure;
+          }
         }
       }
       if (make_sheet) {

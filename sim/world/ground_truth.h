@@ -1,0 +1,28 @@
+#pragma once
+// The reference EIA of a synthetic world: the same display rays as
+// PolygonEiaRenderer (optics.md, "Rays of the EIA"), traced against the
+// scene's exact geometry with its full-resolution textures instead of a
+// captured frame's mesh and colour image. With the mapping of a captured
+// frame (FrameResult::mapping) the two are comparable pixel for pixel.
+
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/optics/display_geometry.h"
+#include "pipeline/optics/display_mapping.h"
+#include "pipeline/render/render_spec.h"
+#include "pipeline/render/thread_pool.h"
+#include "sim/world/world_tracer.h"
+
+namespace lenslet::sim {
+
+// For each EIA pixel q under lens c: L(t) = c + t d, d = normalized(c - q).
+// Orthoscopic: the surface nearest the viewer along L (traced from in front
+// of the whole world along -d); direct: the first hit from c along +d. The
+// display-space line is mapped to the camera (= world) frame with
+// map.toCamera. Misses give spec.background_rgb; pixels outside every lens
+// cell are black. Returns CV_8UC3 BGR, eiaHeight x eiaWidth.
+// Runs on: the calling thread plus the pool's workers.
+cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
+                             const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool);
+
+}  // namespace lenslet::sim
