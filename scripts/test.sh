@@ -20,7 +20,7 @@ cd "$build"
 # internals.
 if [ "$sanitize" = thread ]; then
   export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1"
-  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene'
+  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi

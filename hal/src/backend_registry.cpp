@@ -92,7 +92,8 @@ void registerButtonBackend(const std::string& name, BackendFactory<ButtonInput> 
   buttons().add(name, std::move(factory));
 }
 
-Result<std::unique_ptr<DepthCamera>> createCamera(std::string_view name, const BackendContext& ctx) {
+Result<std::unique_ptr<DepthCamera>> createCamera(std::string_view name,
+                                                  const BackendContext& ctx) {
   return cameras().create(name, ctx);
 }
 
@@ -105,8 +106,14 @@ Result<std::unique_ptr<ButtonInput>> createButtons(std::string_view name,
   return buttons().create(name, ctx);
 }
 
-std::vector<std::string> cameraBackends() { return cameras().names(); }
-std::vector<std::string> displayBackends() { return displays().names(); }
-std::vector<std::string> buttonBackends() { return buttons().names(); }
+std::vector<std::string> cameraBackends() {
+  return cameras().names();
+}
+std::vector<std::string> displayBackends() {
+  return displays().names();
+}
+std::vector<std::string> buttonBackends() {
+  return buttons().names();
+}
 
 }  // namespace lenslet::hal

@@ -109,14 +109,14 @@ std::optional<ButtonEvent> ButtonInput::take() {
     for (const DebounceEvent& event : debouncer.takeEvents()) {
       decided.push_back(ButtonEvent{names_[i], event.action, event.timestamp_ns});
     }
-    if (const std::optional<int64_t> due = debouncer.nextDeadline(); due && (!next || *due < *next)) {
+    if (const std::optional<int64_t> due = debouncer.nextDeadline();
+        due && (!next || *due < *next)) {
       next = due;
     }
   }
-  std::stable_sort(decided.begin(), decided.end(),
-                   [](const ButtonEvent& a, const ButtonEvent& b) {
-                     return a.timestamp_ns < b.timestamp_ns;
-                   });
+  std::stable_sort(decided.begin(), decided.end(), [](const ButtonEvent& a, const ButtonEvent& b) {
+    return a.timestamp_ns < b.timestamp_ns;
+  });
   stats_.events += decided.size();
   for (ButtonEvent& event : decided) {
     if (queue_.size() >= kMaxQueued) {

@@ -1,15 +1,15 @@
 #include "hal/clock.h"
 
-#include <sys/timerfd.h>
-#include <time.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <stdexcept>
 #include <string>
+
+#include <sys/timerfd.h>
+#include <time.h>
+#include <unistd.h>
 
 namespace lenslet::hal {
 namespace {
@@ -80,7 +80,9 @@ class SteadyTimer final : public Timer {
 // ---------------------------------------------------------------------------
 // SteadyClock
 
-int64_t SteadyClock::nowNs() const { return monotonicNs(); }
+int64_t SteadyClock::nowNs() const {
+  return monotonicNs();
+}
 
 std::unique_ptr<Clock::Waiter> SteadyClock::createWaiter() {
   return std::make_unique<SteadyWaiter>();
@@ -256,8 +258,8 @@ int SimulatedClock::waiterCount() const {
 
 int SimulatedClock::waitingCount() const {
   const std::lock_guard lock(mutex_);
-  return static_cast<int>(
-      std::count_if(waiters_.begin(), waiters_.end(), [](const SimWaiter* w) { return w->waiting(); }));
+  return static_cast<int>(std::count_if(waiters_.begin(), waiters_.end(),
+                                        [](const SimWaiter* w) { return w->waiting(); }));
 }
 
 void SimulatedClock::waitUntilIdleLocked(std::unique_lock<std::mutex>& lock) {

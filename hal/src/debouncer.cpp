@@ -72,7 +72,9 @@ void Debouncer::edge(int64_t t_ns, bool pressed) {
   }
 }
 
-std::vector<DebounceEvent> Debouncer::takeEvents() { return std::exchange(events_, {}); }
+std::vector<DebounceEvent> Debouncer::takeEvents() {
+  return std::exchange(events_, {});
+}
 
 std::optional<int64_t> Debouncer::nextDeadline() const {
   std::optional<int64_t> next = longPressDue();

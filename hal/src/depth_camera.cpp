@@ -122,9 +122,9 @@ void DepthCamera::pushLocked(CameraMessage message) {
 void DepthCamera::stallLocked(int64_t stall_time_ns) {
   state_ = CameraState::Stalled;
   ++stats_.stalls;
-  pushLocked(CameraStateChange{CameraEvent::Stalled, stall_time_ns,
-                               "no frame for " +
-                                   std::to_string(options_.stall_timeout_ns / kNsPerMs) + " ms"});
+  pushLocked(CameraStateChange{
+      CameraEvent::Stalled, stall_time_ns,
+      "no frame for " + std::to_string(options_.stall_timeout_ns / kNsPerMs) + " ms"});
 }
 
 void DepthCamera::deliverFrame(RgbdFrame frame) {

@@ -11,8 +11,8 @@ namespace lenslet::hal {
 
 std::string modeName(int width, int height, double refresh_hz) {
   std::array<char, 32> buf{};
-  const auto res = std::to_chars(buf.data(), buf.data() + buf.size(), refresh_hz,
-                                 std::chars_format::general, 6);
+  const auto res =
+      std::to_chars(buf.data(), buf.data() + buf.size(), refresh_hz, std::chars_format::general, 6);
   return std::to_string(width) + "x" + std::to_string(height) + "@" +
          std::string(buf.data(), res.ptr);
 }
@@ -58,8 +58,8 @@ Status Display::present(const cv::Mat& panel_bgr, uint64_t sequence) {
     throw std::invalid_argument("Display::present: frame is " + std::to_string(panel_bgr.cols) +
                                 "x" + std::to_string(panel_bgr.rows) + " type " +
                                 std::to_string(panel_bgr.type()) + ", the mode needs " +
-                                std::to_string(mode_->width) + "x" +
-                                std::to_string(mode_->height) + " CV_8UC3");
+                                std::to_string(mode_->width) + "x" + std::to_string(mode_->height) +
+                                " CV_8UC3");
   }
   ++stats_.presented;
   if (in_flight_) {

@@ -1,10 +1,10 @@
 #include "hal/poll_group.h"
 
-#include <sys/epoll.h>
-
 #include <cerrno>
 #include <cstring>
 #include <string>
+
+#include <sys/epoll.h>
 
 namespace lenslet::hal {
 

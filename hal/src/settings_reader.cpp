@@ -43,7 +43,9 @@ std::string formatNumber(double v) {
   return std::string(buf.data(), res.ptr);
 }
 
-uint32_t lineOfNode(const toml::node& node) { return node.source().begin.line; }
+uint32_t lineOfNode(const toml::node& node) {
+  return node.source().begin.line;
+}
 
 }  // namespace
 
@@ -52,8 +54,8 @@ SettingsReader::SettingsReader(const BackendContext& ctx)
 
 SettingsReader::SettingsReader(const toml::table* table, std::string source, std::string path)
     : SettingsReader(table,
-                     std::make_shared<State>(State{source.empty() ? "<settings>" : std::move(source),
-                                                   std::nullopt}),
+                     std::make_shared<State>(
+                         State{source.empty() ? "<settings>" : std::move(source), std::nullopt}),
                      std::move(path), table ? lineOfNode(*table) : 0) {}
 
 SettingsReader::SettingsReader(const toml::table* table, std::shared_ptr<State> state,
@@ -99,7 +101,9 @@ void SettingsReader::fail(std::string_view key, const std::string& message) {
   failAt(lineOf(key), dotted(key), message);
 }
 
-void SettingsReader::failTable(const std::string& message) { failAt(line_, path_, message); }
+void SettingsReader::failTable(const std::string& message) {
+  failAt(line_, path_, message);
+}
 
 const toml::node* SettingsReader::take(std::string_view key) {
   if (table_ == nullptr || failed()) {
@@ -233,7 +237,8 @@ void SettingsReader::tables(std::string_view key,
     const std::string element = dotted(key) + "[" + std::to_string(i) + "]";
     const auto* t = (*array)[i].as_table();
     if (t == nullptr) {
-      return failAt(lineOfNode((*array)[i]), element, "must be a table, not " + typeName((*array)[i]));
+      return failAt(lineOfNode((*array)[i]), element,
+                    "must be a table, not " + typeName((*array)[i]));
     }
     SettingsReader reader(t, state_, element, lineOfNode(*t));
     each(reader);

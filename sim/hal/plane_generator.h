@@ -29,6 +29,8 @@ class PlaneFrameGenerator final : public FrameGenerator {
   // Throws std::invalid_argument for a non-positive size, depth or wrap.
   explicit PlaneFrameGenerator(PlaneSpec spec = {});
 
+  // The "plane" generator's factory (settings above).
+  // Runs on: any thread (start-up).
   static Result<std::unique_ptr<FrameGenerator>> create(const hal::BackendContext& ctx);
 
   RgbdFrame generate(int64_t t_ns, uint64_t sequence) override;

@@ -140,9 +140,8 @@ SimButtons::SimButtons(hal::Clock& clock, SimButtonsOptions options)
     : ButtonInput(clock, namesOf(options), options.debounce) {
   const std::vector<std::string>& names = buttonNames();
   const BounceSpec& bounce = options.bounce;
-  if (bounce.enabled &&
-      (bounce.window_ns <= 0 || bounce.window_ns >= options.debounce.settle_ns ||
-       bounce.max_pairs < 1)) {
+  if (bounce.enabled && (bounce.window_ns <= 0 || bounce.window_ns >= options.debounce.settle_ns ||
+                         bounce.max_pairs < 1)) {
     throw std::invalid_argument(
         "SimButtons: the bounce window must be positive and below the settle time, with at "
         "least one pair");
@@ -196,10 +195,9 @@ SimButtons::SimButtons(hal::Clock& clock, SimButtonsOptions options)
       timeline_.push_back(hal::RawEdge{button, level, e.at_ns + offsets[k]});
     }
   }
-  std::stable_sort(timeline_.begin(), timeline_.end(),
-                   [](const hal::RawEdge& a, const hal::RawEdge& b) {
-                     return a.timestamp_ns < b.timestamp_ns;
-                   });
+  std::stable_sort(
+      timeline_.begin(), timeline_.end(),
+      [](const hal::RawEdge& a, const hal::RawEdge& b) { return a.timestamp_ns < b.timestamp_ns; });
 
   Result<hal::UniqueFd> fd = hal::makeEventFd();
   if (!fd) {
@@ -208,7 +206,9 @@ SimButtons::SimButtons(hal::Clock& clock, SimButtonsOptions options)
   edge_fd_ = std::move(fd).value();
 }
 
-SimButtons::~SimButtons() { stop(); }
+SimButtons::~SimButtons() {
+  stop();
+}
 
 Result<std::unique_ptr<hal::ButtonInput>> SimButtons::create(const hal::BackendContext& ctx) {
   hal::SettingsReader reader(ctx);
@@ -279,8 +279,7 @@ Result<std::unique_ptr<hal::ButtonInput>> SimButtons::create(const hal::BackendC
     } else {
       source += " (" + reader.dotted("script") + ")";
     }
-    Result<std::vector<ButtonScriptEvent>> events =
-        parseButtonScript(script, source, first_line);
+    Result<std::vector<ButtonScriptEvent>> events = parseButtonScript(script, source, first_line);
     if (!events) {
       return events.error();
     }
@@ -300,7 +299,8 @@ Result<std::unique_ptr<hal::ButtonInput>> SimButtons::create(const hal::BackendC
       }
     }
   }
-  return std::unique_ptr<hal::ButtonInput>(std::make_unique<SimButtons>(ctx.clock, std::move(options)));
+  return std::unique_ptr<hal::ButtonInput>(
+      std::make_unique<SimButtons>(ctx.clock, std::move(options)));
 }
 
 Status SimButtons::startDevice() {

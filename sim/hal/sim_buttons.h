@@ -69,7 +69,8 @@ struct BounceSpec {
 };
 
 struct SimButtonsOptions {
-  std::vector<std::string> buttons;  // empty: the buttons named in the script, in order of appearance
+  std::vector<std::string>
+      buttons;  // empty: the buttons named in the script, in order of appearance
   std::vector<ButtonScriptEvent> script;
   hal::DebounceConfig debounce;
   BounceSpec bounce;
@@ -88,6 +89,7 @@ class SimButtons final : public hal::ButtonInput {
   static Result<std::unique_ptr<hal::ButtonInput>> create(const hal::BackendContext& ctx);
 
   // The raw edges the script expands to, times from start() (for tests).
+  // Runs on: any thread (fixed at construction).
   const std::vector<hal::RawEdge>& rawTimeline() const { return timeline_; }
 
  protected:

@@ -61,10 +61,10 @@ void readFault(hal::SettingsReader& r, std::vector<CameraFault>& out) {
     return;
   }
   CameraFault fault;
-  fault.kind = kind == "stall"        ? CameraFaultKind::Stall
-               : kind == "repeat"     ? CameraFaultKind::Repeat
-               : kind == "drop"       ? CameraFaultKind::Drop
-                                      : CameraFaultKind::Disconnect;
+  fault.kind = kind == "stall"    ? CameraFaultKind::Stall
+               : kind == "repeat" ? CameraFaultKind::Repeat
+               : kind == "drop"   ? CameraFaultKind::Drop
+                                  : CameraFaultKind::Disconnect;
   fault.at_ns = at_ms * hal::kNsPerMs;
   fault.duration_ns = windowed ? duration_ms * hal::kNsPerMs : 0;
   fault.count = count;
@@ -94,7 +94,9 @@ SimCamera::SimCamera(hal::Clock& clock, std::unique_ptr<FrameGenerator> generato
   }
 }
 
-SimCamera::~SimCamera() { stop(); }
+SimCamera::~SimCamera() {
+  stop();
+}
 
 Result<std::unique_ptr<hal::DepthCamera>> SimCamera::create(const hal::BackendContext& ctx) {
   hal::SettingsReader reader(ctx);

@@ -85,6 +85,7 @@ class SimCamera final : public hal::DepthCamera {
   void clearFaults();
 
   // Time of slot k after start (see above).
+  // Runs on: any thread.
   int64_t slotOffsetNs(uint64_t k) const;
 
  protected:

@@ -114,7 +114,8 @@ std::vector<hal::DisplayMode> SimDisplay::modes() const {
   list.push_back({options_.width, options_.height, options_.refresh_hz,
                   hal::modeName(options_.width, options_.height, options_.refresh_hz), true});
   for (const auto& [w, h] : {std::pair{1920, 1080}, std::pair{1280, 720}}) {
-    if (w != options_.width || h != options_.height || std::fabs(options_.refresh_hz - 60.0) > 0.01) {
+    if (w != options_.width || h != options_.height ||
+        std::fabs(options_.refresh_hz - 60.0) > 0.01) {
       list.push_back({w, h, 60.0, hal::modeName(w, h, 60.0), false});
     }
   }

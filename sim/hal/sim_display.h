@@ -82,8 +82,11 @@ class SimDisplay final : public hal::Display {
   std::optional<uint64_t> lastSequence() const { return shown_sequence_; }
 
   // The first vblank strictly after t_ns (needs a mode).
+  // Runs on: event loop.
   int64_t nextVblankAfter(int64_t t_ns) const;
 
+  // PNG dump counters.
+  // Runs on: event loop.
   uint64_t dumpedFrames() const { return dumped_; }
   uint64_t dumpFailures() const { return dump_failures_; }
   const std::string& lastDumpError() const { return last_dump_error_; }

@@ -1,13 +1,15 @@
 #include "sim/world/ground_truth.h"
 
 #include <algorithm>
+#include <cmath>
 #include <optional>
 #include <vector>
 
 namespace lenslet::sim {
 
 cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
-                             const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool) {
+                             const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool,
+                             double near_mm, double far_mm) {
   cv::Mat eia(display.eiaHeight(), display.eiaWidth(), CV_8UC3, cv::Scalar(0, 0, 0));
   const cv::Vec3b background(spec.background_rgb[2], spec.background_rgb[1],
                              spec.background_rgb[0]);
@@ -55,6 +57,18 @@ cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& di
       }
       hits.resize(rays.size());
       world.traceMany(rays, hits);
+      // Surfaces outside the working depth range are not part of the
+      // displayed model (a capture drops them too): look past them.
+      for (size_t p = 0; p < rays.size(); ++p) {
+        for (int pass = 0; pass < 16 && hits[p] &&
+                           (hits[p]->point_mm.z < near_mm || hits[p]->point_mm.z > far_mm);
+             ++pass) {
+          hits[p] = world.trace(rays[p].origin_mm, rays[p].dir, hits[p]->t + 1e-3);
+        }
+        if (hits[p] && (hits[p]->point_mm.z < near_mm || hits[p]->point_mm.z > far_mm)) {
+          hits[p].reset();
+        }
+      }
       for (size_t p = 0; p < pixels.size(); ++p) {
         eia.at<cv::Vec3b>(pixels[p].second, pixels[p].first) =
             hits[p] ? hits[p]->color : background;

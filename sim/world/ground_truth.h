@@ -5,6 +5,8 @@
 // captured frame's mesh and colour image. With the mapping of a captured
 // frame (FrameResult::mapping) the two are comparable pixel for pixel.
 
+#include <limits>
+
 #include <opencv2/core/mat.hpp>
 
 #include "pipeline/optics/display_geometry.h"
@@ -20,9 +22,13 @@ namespace lenslet::sim {
 // of the whole world along -d); direct: the first hit from c along +d. The
 // display-space line is mapped to the camera (= world) frame with
 // map.toCamera. Misses give spec.background_rgb; pixels outside every lens
-// cell are black. Returns CV_8UC3 BGR, eiaHeight x eiaWidth.
+// cell are black. Surfaces whose camera depth Z lies outside [near_mm,
+// far_mm] (the mapping's working range, which a capture drops as well) are
+// looked through. Returns CV_8UC3 BGR, eiaHeight x eiaWidth.
 // Runs on: the calling thread plus the pool's workers.
 cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
-                             const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool);
+                             const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool,
+                             double near_mm = 0.0,
+                             double far_mm = std::numeric_limits<double>::infinity());
 
 }  // namespace lenslet::sim

@@ -208,7 +208,7 @@ cv::Vec3b sampleTexture(const cv::Mat& texture, double u, double v) {
   for (int c = 0; c < 3; ++c) {
     const double top = r0[x0][c] + (r0[x1][c] - r0[x0][c]) * fx;
     const double bottom = r1[x0][c] + (r1[x1][c] - r1[x0][c]) * fx;
-    out[c] = static_cast<uint8_t>(std::clamp(std::lround(top + (bottom - top) * fy), 0L, 255L));
+    out[c] = static_cast<uint8_t>(std::clamp(top + (bottom - top) * fy, 0.0, 255.0) + 0.5);
   }
   return out;
 }

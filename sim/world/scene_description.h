@@ -45,7 +45,7 @@
 //                  height_image = "relief.png"   (grey, 8 or 16 bit; white = height_mm)
 //                  waves = { wavelength_mm = [lx, lz] }
 //                                  h = height_mm (0.5 + 0.25 sin(2 pi x/lx) + 0.25 cos(2 pi z/lz))
-//                u along x, v along z.
+//                u along x, v along z (image row 0 and v = 0 at z = -depth_mm / 2).
 //   mesh:        file = "part.ply" (PLY or OBJ, see mesh_file.h), scale (optional,
 //                mm per file unit, default 1), recenter (optional bool, default
 //                true: the bounding box's centre becomes the local origin).

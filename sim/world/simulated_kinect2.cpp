@@ -1,6 +1,7 @@
 #include "sim/world/simulated_kinect2.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <optional>
@@ -20,9 +21,30 @@ namespace {
 // Random streams (counter_random.h): one id per kind of draw.
 constexpr uint64_t kStreamFlying = 0x1001;
 constexpr uint64_t kStreamAxial = 0x1002;
-constexpr uint64_t kStreamColor = 0x2000;  // + channel
+constexpr uint64_t kStreamColor = 0x2000;
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+// Standard normal quantiles at (k + 1/2) / 65536: one 64-bit counter hash then
+// gives the three colour channels' noise by table lookup (tails to 4.3 sigma,
+// plenty for sensor noise of a few DN), which keeps the 2 Mpixel colour image
+// cheap. Built once, by bisection on the normal CDF.
+const std::array<float, 65536>& normalQuantiles() {
+  static const std::array<float, 65536> table = [] {
+    std::array<float, 65536> q{};
+    for (size_t k = 0; k < q.size(); ++k) {
+      const double p = (static_cast<double>(k) + 0.5) / static_cast<double>(q.size());
+      double lo = -10, hi = 10;
+      for (int it = 0; it < 48; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (0.5 * std::erfc(-mid / std::numbers::sqrt2) < p ? lo : hi) = mid;
+      }
+      q[k] = static_cast<float>(0.5 * (lo + hi));
+    }
+    return q;
+  }();
+  return table;
+}
 
 void checkCamera(const Intrinsics& in, const char* which) {
   if (in.width <= 0 || in.height <= 0 || !(in.fx > 0) || !(in.fy > 0)) {
@@ -259,6 +281,7 @@ void SimulatedKinect2::renderColor(uint64_t sequence, cv::Mat& color) {
   const Kinect2SimSpec& s = spec_;
   const bool add_noise = s.noise && s.color_noise && s.color_noise_dn > 0;
   const auto W = static_cast<size_t>(color.cols);
+  const std::array<float, 65536>& quantiles = normalQuantiles();
   pool_.parallelFor(static_cast<size_t>(color.rows), [&](size_t begin, size_t end) {
     std::vector<WorldRay> rays(W);
     std::vector<std::optional<SurfaceSample>> hits(W);
@@ -275,12 +298,10 @@ void SimulatedKinect2::renderColor(uint64_t sequence, cv::Mat& color) {
           out[u] = c;
           continue;
         }
-        const size_t i = v * W + u;
+        const uint64_t bits = counterHash(s.seed, sequence, v * W + u, kStreamColor);
         for (int k = 0; k < 3; ++k) {
-          const double value =
-              c[k] + s.color_noise_dn * counterGaussian(s.seed, sequence, i,
-                                                        kStreamColor + static_cast<uint64_t>(k));
-          out[u][k] = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+          const double value = c[k] + s.color_noise_dn * quantiles[(bits >> (16 * k)) & 0xFFFF];
+          out[u][k] = static_cast<uint8_t>(std::clamp(value, 0.0, 255.0) + 0.5);
         }
       }
     }

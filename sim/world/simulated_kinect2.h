@@ -25,7 +25,9 @@
 //     [min_depth_mm, max_depth_mm] -> 0.
 //  6. Colour: each colour pixel's ray from the colour camera's centre, in the
 //     depth frame (Xd = R^T (Xc - t)), the texture colour at the hit (misses
-//     give color_miss_bgr), plus Gaussian sensor noise per channel (random).
+//     give color_miss_bgr), plus Gaussian sensor noise of color_noise_dn per
+//     channel (random; drawn from a 65536-entry quantile table, so its tails
+//     end at 4.3 sigma).
 //
 // `noise` is the master switch of everything marked random, of quantisation
 // and of the offset: with noise = false, every valid depth is the exact

@@ -1,5 +1,7 @@
 #include "sim/world/world_tracer.h"
 
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -94,6 +96,45 @@ std::optional<Refined> refineTorus(const Vec3& lo, const Vec3& ld, double R, dou
   return std::nullopt;
 }
 
+// Surfaces are band-limited before anyone samples them: the texture is blurred
+// to kTexturePrefilterMm on the object (about one colour-camera pixel at 1 m,
+// standing in for the lens's blur). The simulated camera and the ground truth
+// then sample the same surface, and what the comparison measures is what the
+// capture and the model lose, not two different aliasings of detail finer
+// than either can resolve.
+constexpr double kTexturePrefilterMm = 1.0;
+
+cv::Mat prefilterTexture(cv::Mat texture, const LocalMesh& mesh) {
+  if (texture.empty() || texture.total() <= 1) {
+    return texture;
+  }
+  // Millimetres per texel from the mesh's surface area against its area in
+  // texture space.
+  double area_mm2 = 0, area_uv = 0;
+  for (size_t t = 0; t < mesh.triangleCount(); ++t) {
+    const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
+    auto p = [&](uint32_t i) {
+      return Vec3{mesh.positions[3 * i], mesh.positions[3 * i + 1], mesh.positions[3 * i + 2]};
+    };
+    area_mm2 += 0.5 * norm(cross(p(b) - p(a), p(c) - p(a)));
+    const double du1 = mesh.uvs[2 * b] - mesh.uvs[2 * a], dv1 = mesh.uvs[2 * b + 1] - mesh.uvs[2 * a + 1];
+    const double du2 = mesh.uvs[2 * c] - mesh.uvs[2 * a], dv2 = mesh.uvs[2 * c + 1] - mesh.uvs[2 * a + 1];
+    area_uv += 0.5 * std::abs(du1 * dv2 - du2 * dv1);
+  }
+  if (!(area_mm2 > 0) || !(area_uv > 0)) {
+    return texture;
+  }
+  const double texels = area_uv * static_cast<double>(texture.cols) * texture.rows;
+  const double mm_per_texel = std::sqrt(area_mm2 / texels);
+  const double sigma = kTexturePrefilterMm / mm_per_texel;
+  if (sigma < 0.3) {
+    return texture;
+  }
+  cv::Mat blurred;
+  cv::GaussianBlur(texture, blurred, cv::Size(0, 0), sigma, sigma, cv::BORDER_REFLECT);
+  return blurred;
+}
+
 }  // namespace
 
 WorldTracer::WorldTracer(const SceneDescription& scene, double t_seconds, int threads)
@@ -108,7 +149,7 @@ WorldTracer::WorldTracer(const SceneDescription& scene, double t_seconds, int th
     Object& obj = objects_[k];
     obj.first_vertex = local_positions_.size() / 3;
     obj.vertex_count = local.vertexCount();
-    obj.texture = renderTexture(desc.texture);
+    obj.texture = prefilterTexture(renderTexture(desc.texture), local);
     obj.vertex_colors = desc.texture.kind == TextureKind::VertexColor && !local.bgr.empty();
     if (!obj.vertex_colors && obj.texture.empty()) {
       // VertexColor without colours cannot come from the parser; be safe.

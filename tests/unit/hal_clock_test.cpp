@@ -1,5 +1,3 @@
-#include <gtest/gtest.h>
-
 #include <atomic>
 #include <memory>
 #include <mutex>
@@ -8,6 +6,8 @@
 #include <thread>
 #include <utility>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "hal/clock.h"
 #include "hal/unique_fd.h"
@@ -21,17 +21,17 @@ class Sleeper {
  public:
   Sleeper(Clock& clock, std::vector<int64_t> deadlines) : clock_(clock) {
     std::unique_ptr<Clock::Waiter> waiter = clock.createWaiter();
-    thread_ = std::jthread([this, d = std::move(deadlines), w = std::move(waiter)](
-                               std::stop_token stop) mutable {
-      for (const int64_t deadline : d) {
-        if (!w->sleepUntil(deadline, stop)) {
-          stopped_ = true;
-          return;
-        }
-        const std::lock_guard lock(mutex_);
-        woke_at_.push_back(clock_.nowNs());
-      }
-    });
+    thread_ = std::jthread(
+        [this, d = std::move(deadlines), w = std::move(waiter)](std::stop_token stop) mutable {
+          for (const int64_t deadline : d) {
+            if (!w->sleepUntil(deadline, stop)) {
+              stopped_ = true;
+              return;
+            }
+            const std::lock_guard lock(mutex_);
+            woke_at_.push_back(clock_.nowNs());
+          }
+        });
   }
 
   std::vector<int64_t> wokeAt() {

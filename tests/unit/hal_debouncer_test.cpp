@@ -1,9 +1,9 @@
-#include <gtest/gtest.h>
-
 #include <cstdint>
 #include <stdexcept>
 #include <utility>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "hal/debouncer.h"
 
@@ -98,8 +98,7 @@ TEST(HalDebouncer, PressHeldPastThresholdYieldsLongPressOnce) {
 TEST(HalDebouncer, ShortPressHasNoLongPress) {
   Debouncer d(kConfig);
   const Events events = run(d, {{100 * kMs, true}, {600 * kMs, false}}, 5000 * kMs);
-  EXPECT_EQ(events,
-            (Events{{ButtonAction::Press, 100 * kMs}, {ButtonAction::Release, 600 * kMs}}));
+  EXPECT_EQ(events, (Events{{ButtonAction::Press, 100 * kMs}, {ButtonAction::Release, 600 * kMs}}));
 }
 
 TEST(HalDebouncer, ReleaseBurstJustBeforeThresholdCancelsLongPress) {

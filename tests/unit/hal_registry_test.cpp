@@ -1,5 +1,3 @@
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <memory>
 #include <stdexcept>
@@ -8,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <toml++/toml.h>
 
 #include "hal/backend_registry.h"
@@ -77,9 +76,10 @@ TEST(HalRegistry, UnknownNameIsAnErrorListingTheKnownOnes) {
 
 TEST(HalRegistry, RegisteringANameTwiceIsAProgrammingError) {
   sim::registerSimBackends();
-  EXPECT_THROW(registerCameraBackend("sim", [](const BackendContext&) {
-                 return Result<std::unique_ptr<DepthCamera>>(Error{"unused"});
-               }),
+  EXPECT_THROW(registerCameraBackend("sim",
+                                     [](const BackendContext&) {
+                                       return Result<std::unique_ptr<DepthCamera>>(Error{"unused"});
+                                     }),
                std::logic_error);
   EXPECT_THROW(registerDisplayBackend("", {}), std::logic_error);
 }
@@ -95,15 +95,19 @@ TEST(HalRegistry, BackendSettingsErrorsNameFileLineAndKey) {
   const std::vector<Case> cases = {
       {"[camera.sim]\nfps = 30\nframerate = 25\n", "camera",
        "unit.toml:3: camera.sim.framerate: unknown key"},
-      {"[camera.sim]\n\nfps = 500\n", "camera", "unit.toml:3: camera.sim.fps: must be a number in 1 .. 240, not 500"},
+      {"[camera.sim]\n\nfps = 500\n", "camera",
+       "unit.toml:3: camera.sim.fps: must be a number in 1 .. 240, not 500"},
       {"[camera.sim]\nfps = \"fast\"\n", "camera", "unit.toml:2: camera.sim.fps: must be a number"},
       {"[camera.sim]\nfaults = [\n  { kind = \"stall\", at_ms = 5, duration_ms = 10 },\n"
        "  { kind = \"melt\", at_ms = 5 },\n]\n",
-       "camera", "unit.toml:4: camera.sim.faults[1].kind: must be one of stall, repeat, drop, disconnect, not 'melt'"},
+       "camera",
+       "unit.toml:4: camera.sim.faults[1].kind: must be one of stall, repeat, drop, disconnect, "
+       "not 'melt'"},
       {"[camera.sim]\nfaults = [{ kind = \"stall\", at_ms = 5 }]\n", "camera",
        "unit.toml:2: camera.sim.faults[0]: a stall needs duration_ms"},
       {"[camera.sim]\nfaults = [{ kind = \"drop\", at_ms = 5, count = 2, duration_ms = 3 }]\n",
-       "camera", "unit.toml:2: camera.sim.faults[0].duration_ms: applies to stall and disconnect only"},
+       "camera",
+       "unit.toml:2: camera.sim.faults[0].duration_ms: applies to stall and disconnect only"},
       {"[camera.sim]\ngenerator = \"teapot\"\n", "camera",
        "unit.toml:2: camera.sim.generator: must be a registered frame generator (plane"},
       {"[camera.sim]\n[camera.sim.plane]\nwidth = 4\n", "camera",
@@ -145,13 +149,13 @@ TEST(HalRegistry, ValidSettingsAreApplied) {
   const Settings settings(
       "[display.sim]\nwidth = 640\nheight = 360\nrefresh_hz = 30\n"
       "[buttons.sim]\nbuttons = [\"preset1\", \"preset2\", \"preset3\", \"next\", \"mode\"]\n");
-  const BackendContext display_ctx{clock, settings.table("display", "sim"), "unit.toml",
-                                   "display.sim", {}};
+  const BackendContext display_ctx{
+      clock, settings.table("display", "sim"), "unit.toml", "display.sim", {}};
   Result<std::unique_ptr<Display>> display = createDisplay("sim", display_ctx);
   ASSERT_TRUE(display.ok()) << display.error().message;
   EXPECT_EQ((*display)->modes().front().name, "640x360@30");
-  const BackendContext buttons_ctx{clock, settings.table("buttons", "sim"), "unit.toml",
-                                   "buttons.sim", {}};
+  const BackendContext buttons_ctx{
+      clock, settings.table("buttons", "sim"), "unit.toml", "buttons.sim", {}};
   Result<std::unique_ptr<ButtonInput>> buttons = createButtons("sim", buttons_ctx);
   ASSERT_TRUE(buttons.ok()) << buttons.error().message;
   EXPECT_EQ((*buttons)->buttonNames(),

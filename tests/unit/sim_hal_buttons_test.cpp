@@ -1,5 +1,3 @@
-#include <gtest/gtest.h>
-
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -8,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <toml++/toml.h>
 
 #include "hal/backend_registry.h"
@@ -35,7 +34,8 @@ std::vector<ButtonScriptEvent> script(const std::string& text) {
 }
 
 std::string describe(const hal::ButtonEvent& e) {
-  return e.button + " " + hal::toString(e.action) + " @" + std::to_string(e.timestamp_ns / kNsPerMs);
+  return e.button + " " + hal::toString(e.action) + " @" +
+         std::to_string(e.timestamp_ns / kNsPerMs);
 }
 
 std::vector<std::string> drain(hal::ButtonInput& buttons) {
@@ -89,8 +89,10 @@ TEST(SimHalButtonScript, ErrorsNameTheLine) {
     const char* expect;
   };
   const std::vector<Case> cases = {
-      {"100 press next\n200 push next\n", "s.txt:2: the action must be press or release, not 'push'"},
-      {"100 press\n", "s.txt:1: expected '<milliseconds> press|release <button>', found '100 press'"},
+      {"100 press next\n200 push next\n",
+       "s.txt:2: the action must be press or release, not 'push'"},
+      {"100 press\n",
+       "s.txt:1: expected '<milliseconds> press|release <button>', found '100 press'"},
       {"\n\nsoon press next\n", "s.txt:3: 'soon' is not a time in milliseconds"},
       {"-5 press next\n", "s.txt:1: '-5' is not a time in milliseconds"},
       {"100 press a\n50 release a\n", "s.txt:2: time 50 ms is before 100 ms (line 1)"},
@@ -221,9 +223,9 @@ script = """
 300 release next
 """
 )",
-                                       "unit.toml");
-  const hal::BackendContext ctx{clock, root["buttons"]["sim"].as_table(), "unit.toml",
-                                "buttons.sim", {}};
+                                     "unit.toml");
+  const hal::BackendContext ctx{
+      clock, root["buttons"]["sim"].as_table(), "unit.toml", "buttons.sim", {}};
   Result<std::unique_ptr<hal::ButtonInput>> made = hal::createButtons("sim", ctx);
   ASSERT_TRUE(made.ok()) << made.error().message;
   hal::ButtonInput& buttons = **made;
@@ -244,18 +246,18 @@ script = """
 300 press mode
 """
 )",
-                                       "unit.toml");
-  const hal::BackendContext ctx{clock, root["buttons"]["sim"].as_table(), "unit.toml",
-                                "buttons.sim", {}};
+                                     "unit.toml");
+  const hal::BackendContext ctx{
+      clock, root["buttons"]["sim"].as_table(), "unit.toml", "buttons.sim", {}};
   Result<std::unique_ptr<hal::ButtonInput>> made = hal::createButtons("sim", ctx);
   ASSERT_FALSE(made.ok());
   EXPECT_EQ(made.error().message,
             "unit.toml:6: unknown button 'mode'; buttons.sim.buttons lists next");
 
-  const toml::table bad = parseToml("[buttons.sim]\nscript = \"\"\"\n100 press next\n100 hold next\n\"\"\"\n",
-                                      "unit.toml");
-  const hal::BackendContext bad_ctx{clock, bad["buttons"]["sim"].as_table(), "unit.toml",
-                                    "buttons.sim", {}};
+  const toml::table bad = parseToml(
+      "[buttons.sim]\nscript = \"\"\"\n100 press next\n100 hold next\n\"\"\"\n", "unit.toml");
+  const hal::BackendContext bad_ctx{
+      clock, bad["buttons"]["sim"].as_table(), "unit.toml", "buttons.sim", {}};
   Result<std::unique_ptr<hal::ButtonInput>> refused = hal::createButtons("sim", bad_ctx);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.error().message.rfind("unit.toml:4: the action must be", 0), 0u)

@@ -1,5 +1,3 @@
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -8,10 +6,11 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
-#include <variant>
 #include <utility>
+#include <variant>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <toml++/toml.h>
 
@@ -39,7 +38,9 @@ toml::table parseToml(std::string_view text, std::string source) {
   return toml::parse(text, std::move(source));
 }
 
-int64_t slotTime(uint64_t k) { return std::llround(static_cast<double>(k + 1) * 1e9 / 30.0); }
+int64_t slotTime(uint64_t k) {
+  return std::llround(static_cast<double>(k + 1) * 1e9 / 30.0);
+}
 
 std::unique_ptr<PlaneFrameGenerator> smallPlane() {
   PlaneSpec spec;
@@ -323,17 +324,16 @@ faults = [
 width = 16
 height = 12
 )",
-                                       "sim.toml");
-  const hal::BackendContext ctx{clock, root["camera"]["sim"].as_table(), "sim.toml", "camera.sim",
-                                {}};
+                                     "sim.toml");
+  const hal::BackendContext ctx{
+      clock, root["camera"]["sim"].as_table(), "sim.toml", "camera.sim", {}};
   Result<std::unique_ptr<hal::DepthCamera>> made = hal::createCamera("sim", ctx);
   ASSERT_TRUE(made.ok()) << made.error().message;
   hal::DepthCamera& camera = **made;
   ASSERT_TRUE(camera.start().ok());
   Seen seen;
   followTo(clock, camera, seen, slotTime(7));
-  EXPECT_EQ(seen.log,
-            (std::vector<std::string>{"streaming", "F0", "F1", "F4", "F4", "F5", "F6"}));
+  EXPECT_EQ(seen.log, (std::vector<std::string>{"streaming", "F0", "F1", "F4", "F4", "F5", "F6"}));
   EXPECT_EQ(seen.frames[0].depth_mm.cols, 16);
   EXPECT_EQ(camera.options().stall_timeout_ns, 200 * kNsPerMs);
 }

@@ -1,6 +1,3 @@
-#include <gtest/gtest.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -10,8 +7,10 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <unistd.h>
 
 #include "hal/clock.h"
 #include "hal/display.h"
@@ -24,9 +23,13 @@ namespace {
 constexpr int kW = 64;
 constexpr int kH = 36;
 
-int64_t vblank(int64_t k) { return std::llround(static_cast<double>(k) * 1e9 / 60.0); }
+int64_t vblank(int64_t k) {
+  return std::llround(static_cast<double>(k) * 1e9 / 60.0);
+}
 
-cv::Mat panel(int value) { return cv::Mat(kH, kW, CV_8UC3, cv::Scalar(value, value / 2, 255 - value)); }
+cv::Mat panel(int value) {
+  return cv::Mat(kH, kW, CV_8UC3, cv::Scalar(value, value / 2, 255 - value));
+}
 
 bool same(const cv::Mat& a, const cv::Mat& b) {
   return a.size() == b.size() && a.type() == b.type() && cv::norm(a, b, cv::NORM_INF) == 0.0;
@@ -194,9 +197,8 @@ TEST(SimHalDisplay, WrongFrameIsAProgrammingError) {
 }
 
 TEST(SimHalDisplay, WritesEveryNthShownFrameAsPng) {
-  const std::filesystem::path dir =
-      std::filesystem::temp_directory_path() /
-      ("lenslet_sim_display_" + std::to_string(::getpid()));
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("lenslet_sim_display_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   SimDisplayOptions options = smallOptions();
   options.dump_dir = dir;

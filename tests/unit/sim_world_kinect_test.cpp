@@ -351,7 +351,7 @@ TEST(SimWorldKinect, FramesAreDeterministicForSeedSequenceAndThreadCount) {
   spec.render_color = false;
   SimulatedKinect2 other(*scene, spec, 2);
   const RgbdFrame d = other.capture(0.5, 42);
-  const RgbdFrame e = two.capture(0.5, 43);
+  const RgbdFrame e = other.capture(0.5, 43);
   int differ_seed = 0, differ_sequence = 0, valid = 0;
   for (int v = 0; v < a.depth_mm.rows; ++v) {
     for (int u = 0; u < a.depth_mm.cols; ++u) {
@@ -359,13 +359,28 @@ TEST(SimWorldKinect, FramesAreDeterministicForSeedSequenceAndThreadCount) {
       if (z > 0) {
         ++valid;
         differ_seed += z != d.depth_mm.at<float>(v, u) ? 1 : 0;
-        differ_sequence += z != e.depth_mm.at<float>(v, u) ? 1 : 0;
+        differ_sequence += d.depth_mm.at<float>(v, u) != e.depth_mm.at<float>(v, u) ? 1 : 0;
       }
     }
   }
   EXPECT_GT(valid, 50000);
   EXPECT_GT(differ_seed, valid / 2);
   EXPECT_GT(differ_sequence, valid / 2);
+}
+
+TEST(SimWorldKinect, CameraFilesAreTheRealUnitsAndErrorsNameTheFile) {
+  EXPECT_EQ(defaultKinect2CameraFile().filename(), "kinect2-196605135147.toml");
+  const Kinect2SimSpec spec = realUnit(true);
+  EXPECT_EQ(spec.camera.depth.width, 512);
+  EXPECT_EQ(spec.camera.color.width, 1920);
+  EXPECT_TRUE(spec.camera.depth.hasDistortion());
+  Result<Kinect2SimSpec> missing = kinect2SimSpecFromCameraFile("/nonexistent/cam.toml");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.error().message.find("/nonexistent/cam.toml"), std::string::npos);
+  // A spec without a camera is a programming error.
+  Result<SceneDescription> scene = builtinScene("basic");
+  ASSERT_TRUE(scene.ok());
+  EXPECT_THROW(SimulatedKinect2(*scene, Kinect2SimSpec{}, 1), std::invalid_argument);
 }
 
 TEST(SimWorldKinect, NoiseSigmaMatchesTheSpecsWorkedValues) {

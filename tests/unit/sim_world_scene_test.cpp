@@ -359,6 +359,21 @@ TEST(SimWorldScene, BuiltinScenesLoadWithSubjectsAtKinectDistance) {
   EXPECT_FALSE(builtinScene("nope").ok());
 }
 
+TEST(SimWorldScene, ExampleSceneFileLoads) {
+  const fs::path path = fs::path(LENSLET_SOURCE_DIR) / "sim" / "scenes" / "example.toml";
+  Result<SceneDescription> scene = loadSceneFile(path);
+  ASSERT_TRUE(scene.ok()) << scene.error().message;
+  EXPECT_EQ(scene->objects.size(), 7u);  // six objects and the wall
+  EXPECT_TRUE(scene->hasMotion());
+  const int pyramid = scene->find("pyramid");
+  ASSERT_GE(pyramid, 0);
+  EXPECT_EQ(scene->objects[static_cast<size_t>(pyramid)].shape.mesh->triangleCount(), 6u);
+  WorldTracer world(*scene, 0.5, 2);
+  const double distance = norm(world.subjectCentre());
+  EXPECT_GT(distance, 800.0);
+  EXPECT_LT(distance, 1500.0);
+}
+
 TEST(SimWorldScene, ImageTexturesAndHeightImagesAreRead) {
   const fs::path dir = scratchDir("images");
   cv::Mat texture(2, 2, CV_8UC3, cv::Scalar(10, 20, 30));

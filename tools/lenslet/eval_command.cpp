@@ -63,9 +63,15 @@ int runEval(const EvalOptions& o) {
     return kExitFailure;
   }
 
-  // The paper's lateral scale, with the subject's centre at the plane.
+  // The paper's lateral scale, with the subject's centre at the plane. The
+  // working range keeps the subjects (0.8 - 1.5 m) and drops the wall behind
+  // them, in the capture and in the ground truth alike: with the display's
+  // parallel projection the wall would show the regions the camera could
+  // not see behind each object, which no capture method can fill.
   cfg.mapping.anchor = AnchorMode::Fixed;
   cfg.mapping.scale = ScaleMode::Paper;
+  cfg.mapping.near_mm = 500.0;
+  cfg.mapping.far_mm = 2000.0;
   const std::vector<double> planes = {32.0, 43.0, 53.0};
   std::vector<std::string> scenes = sim::builtinSceneNames();
 
@@ -107,7 +113,8 @@ int runEval(const EvalOptions& o) {
         eias[m.name] = eia;
       }
       const cv::Mat truth_eia =
-          sim::renderGroundTruthEia(world, renderer.display(), mapping, cfg.render, pool);
+          sim::renderGroundTruthEia(world, renderer.display(), mapping, cfg.render, pool,
+                                    cfg.mapping.near_mm, cfg.mapping.far_mm);
       const cv::Mat truth = reconstructCiir(truth_eia, renderer.display(), z, &pool);
       std::vector<SheetTile> ciir_row;
       ciir_row.push_back({fmt::format("ground truth, CIIR {:g} mm", z), truth});
@@ -181,6 +188,8 @@ Runner addEvalCommand(CLI::App& app) {
   sub->add_option("--out", o->out, "Output folder (created if missing)");
   sub->add_flag("--quick", o->quick, "Reduced run for CI (no per-method EIA files)");
   sub->add_option("--seed", o->seed, "Seed of the simulated camera's noise");
+  sub->add_option("--sheet-scene", o->sheet_scene, "Scene of the contact sheet")
+      ->check(CLI::IsMember(sim::builtinSceneNames()));
   return [o] { return runEval(*o); };
 }
 

@@ -34,11 +34,12 @@
 namespace lenslet::hal {
 
 struct BackendContext {
-  Clock& clock;                            // the backend's time; must outlive the backend
-  const toml::table* settings = nullptr;   // the backend's table, e.g. [camera.sim]; nullptr: defaults
-  std::string settings_source;             // the file it came from, for messages
-  std::string settings_path;               // the table's dotted name, e.g. "camera.sim"
-  std::filesystem::path base_dir;          // relative paths in the settings resolve against it
+  Clock& clock;  // the backend's time; must outlive the backend
+  const toml::table* settings =
+      nullptr;                     // the backend's table, e.g. [camera.sim]; nullptr: defaults
+  std::string settings_source;     // the file it came from, for messages
+  std::string settings_path;       // the table's dotted name, e.g. "camera.sim"
+  std::filesystem::path base_dir;  // relative paths in the settings resolve against it
 };
 
 template <typename T>

@@ -149,8 +149,8 @@ class SimulatedClock final : public Clock {
   void waitUntilIdleLocked(std::unique_lock<std::mutex>& lock);
 
   std::atomic<int64_t> now_;
-  std::mutex advance_mutex_;  // serialises advanceTo()
-  mutable std::mutex mutex_;  // everything below
+  std::mutex advance_mutex_;             // serialises advanceTo()
+  mutable std::mutex mutex_;             // everything below
   std::condition_variable_any wake_cv_;  // waiters wait on it
   std::condition_variable idle_cv_;      // advanceTo() waits on it for busy_ == 0
   std::set<SimWaiter*> waiters_;

@@ -130,6 +130,7 @@ class DepthCamera {
   CameraState state() const;
   CameraStats stats() const;
 
+  // Runs on: any thread (fixed at construction).
   const CameraOptions& options() const { return options_; }
 
  protected:
@@ -163,12 +164,12 @@ class DepthCamera {
 
   Clock& clock_;
   const CameraOptions options_;
-  UniqueFd ready_fd_;             // eventfd: readable while queue_ is not empty
+  UniqueFd ready_fd_;  // eventfd: readable while queue_ is not empty
   std::unique_ptr<Timer> stall_timer_;
-  PollGroup group_;               // ready_fd_ + stall timer
-  bool running_ = false;          // event loop only
+  PollGroup group_;       // ready_fd_ + stall timer
+  bool running_ = false;  // event loop only
 
-  mutable std::mutex mutex_;      // everything below
+  mutable std::mutex mutex_;  // everything below
   CameraState state_ = CameraState::Stopped;
   std::deque<CameraMessage> queue_;  // at most one RgbdFrame in it
   int64_t last_activity_ns_ = 0;     // start, reconnect or the latest frame

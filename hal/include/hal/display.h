@@ -51,15 +51,15 @@ struct DisplayMode {
 std::string modeName(int width, int height, double refresh_hz);
 
 struct FlipEvent {
-  uint64_t sequence = 0;     // as given to present()
-  int64_t timestamp_ns = 0;  // when the flip completed (vblank), on the display's clock
+  uint64_t sequence = 0;       // as given to present()
+  int64_t timestamp_ns = 0;    // when the flip completed (vblank), on the display's clock
   std::optional<Error> error;  // set: this frame's commit failed and it was never shown
 };
 
 struct DisplayStats {
-  uint64_t presented = 0;        // present() calls that were accepted
-  uint64_t flips = 0;            // completed flips
-  uint64_t replaced = 0;         // queued frames replaced by a newer present()
+  uint64_t presented = 0;  // present() calls that were accepted
+  uint64_t flips = 0;      // completed flips
+  uint64_t replaced = 0;   // queued frames replaced by a newer present()
   uint64_t commit_failures = 0;
 };
 

@@ -26,6 +26,7 @@ namespace lenslet::hal {
 
 struct BackendContext;
 
+// Runs on: the thread that creates the backend (start-up); not thread-safe.
 class SettingsReader {
  public:
   // The context's table (nullptr: nothing to read, all defaults).
