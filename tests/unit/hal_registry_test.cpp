@@ -109,7 +109,7 @@ TEST(HalRegistry, BackendSettingsErrorsNameFileLineAndKey) {
        "camera",
        "unit.toml:2: camera.sim.faults[0].duration_ms: applies to stall and disconnect only"},
       {"[camera.sim]\ngenerator = \"teapot\"\n", "camera",
-       "unit.toml:2: camera.sim.generator: must be a registered frame generator (plane"},
+       "unit.toml:2: camera.sim.generator: must be a registered frame generator (kinect2, plane"},
       {"[camera.sim]\n[camera.sim.plane]\nwidth = 4\n", "camera",
        "unit.toml:3: camera.sim.plane.width: must be an integer in 8 .. 4096, not 4"},
       {"[display.sim]\nwidth = 640\ndump_every = 2\n", "display",
