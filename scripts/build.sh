@@ -5,4 +5,10 @@ set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${LENSLET_BUILD_DIR:-"$root/build"}
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=${LENSLET_BUILD_TYPE:-Release} "$@" >/dev/null
-cmake --build "$build" -j"$(nproc)"
+# LENSLET_BUILD_TARGETS limits the build (e.g. the sanitizer runs).
+if [ -n "${LENSLET_BUILD_TARGETS:-}" ]; then
+  # shellcheck disable=SC2086
+  cmake --build "$build" -j"$(nproc)" --target $LENSLET_BUILD_TARGETS
+else
+  cmake --build "$build" -j"$(nproc)"
+fi

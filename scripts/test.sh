@@ -9,6 +9,7 @@ sanitize=${LENSLET_SANITIZE:-}
 if [ -n "$sanitize" ]; then
   export LENSLET_BUILD_DIR="$root/build-$sanitize"
   export LENSLET_BUILD_TYPE=RelWithDebInfo
+  export LENSLET_BUILD_TARGETS="lenslet_unit_tests lenslet"
   "$root/scripts/build.sh" -DLENSLET_SANITIZE="$sanitize"
 else
   "$root/scripts/build.sh"
@@ -21,6 +22,9 @@ cd "$build"
 if [ "$sanitize" = thread ]; then
   export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1"
   ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld'
+elif [ "$sanitize" = address ]; then
+  # Everything but the evaluation, which the plain run covers (3x slower here).
+  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi
