@@ -20,7 +20,9 @@ cd "$build"
 # and TBB are not instrumented; tests/sanitizers/tsan.supp silences their
 # internals.
 if [ "$sanitize" = thread ]; then
-  export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1"
+  # ignore_noninstrumented_modules: accesses made inside Embree, TBB and
+  # libstdc++ (no TSan instrumentation) are not judged; ours still are.
+  export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1 ignore_noninstrumented_modules=1"
   ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld'
 elif [ "$sanitize" = address ]; then
   # Everything but the evaluation, which the plain run covers (3x slower here).

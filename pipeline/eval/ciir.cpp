@@ -29,7 +29,8 @@ std::vector<std::vector<Tap>> axisTaps(const DisplayGeometry& d, int outputs, do
     // Output pixel centre; y runs downward in rows.
     const double s = ((o + 0.5) / outputs - 0.5) * extent;
     const double coord = y_axis ? -s : s;
-    const std::vector<int> range = y_axis ? d.ciirLensRows(coord, z_r) : d.ciirLensColumns(coord, z_r);
+    const std::vector<int> range =
+        y_axis ? d.ciirLensRows(coord, z_r) : d.ciirLensColumns(coord, z_r);
     for (int k : range) {
       const double c = y_axis ? (lenses * 0.5 - k - 0.5) * pitch : (k + 0.5 - lenses * 0.5) * pitch;
       const double q = c + (c - coord) * g / z_r;
@@ -48,8 +49,10 @@ std::vector<std::vector<Tap>> axisTaps(const DisplayGeometry& d, int outputs, do
 }  // namespace
 
 cv::Size ciirSize(const DisplayGeometry& display) {
-  const int w = static_cast<int>(std::lround(display.lensesX() * display.lensPitch() / display.pixelPitch()));
-  const int h = static_cast<int>(std::lround(display.lensesY() * display.lensPitch() / display.pixelPitch()));
+  const int w =
+      static_cast<int>(std::lround(display.lensesX() * display.lensPitch() / display.pixelPitch()));
+  const int h =
+      static_cast<int>(std::lround(display.lensesY() * display.lensPitch() / display.pixelPitch()));
   return {w, h};
 }
 

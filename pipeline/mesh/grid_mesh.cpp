@@ -11,8 +11,7 @@ void Aabb::extend(const Vec3& p) {
   hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
 }
 
-DepthRayTable::DepthRayTable(const Intrinsics& depth)
-    : width_(depth.width), height_(depth.height) {
+DepthRayTable::DepthRayTable(const Intrinsics& depth) : width_(depth.width), height_(depth.height) {
   rays_.resize(static_cast<size_t>(width_) * height_);
   for (int v = 0; v < height_; ++v) {
     for (int u = 0; u < width_; ++u) {

@@ -23,15 +23,15 @@ struct Aabb {
 // the ray-tracing structure can be refitted from frame to frame instead of
 // rebuilt; which triangles a frame keeps is a per-triangle mask.
 struct GridMesh {
-  int width = 0;   // depth grid size
+  int width = 0;  // depth grid size
   int height = 0;
   // 3 floats per vertex, display frame, mm (+1 pad: Embree reads 16 bytes).
   // A vertex without depth sits on a valid neighbour, so that the triangles
   // it spoils stay small for the acceleration structure.
   std::vector<float> positions;
-  std::vector<uint8_t> vertex_valid;    // 1 where the depth pixel gave a vertex
-  std::vector<uint32_t> triangles;      // 3 vertex indices per grid triangle (fixed)
-  std::vector<uint8_t> triangle_kept;   // 1 per grid triangle: part of this frame's model
+  std::vector<uint8_t> vertex_valid;   // 1 where the depth pixel gave a vertex
+  std::vector<uint32_t> triangles;     // 3 vertex indices per grid triangle (fixed)
+  std::vector<uint8_t> triangle_kept;  // 1 per grid triangle: part of this frame's model
   size_t kept_count = 0;
   Aabb bounds;  // of all valid vertices (covers every kept triangle)
 

@@ -28,10 +28,10 @@ DisplayGeometry::DisplayGeometry(const DisplaySpec& spec) : spec_(spec) {
                                           : spec.panel_pixel_pitch_mm;
   eia_width_ = eiaPixels(spec.lenses_x, spec.lens_pitch_mm, pixel_pitch_, spec.pixels_per_lens);
   eia_height_ = eiaPixels(spec.lenses_y, spec.lens_pitch_mm, pixel_pitch_, spec.pixels_per_lens);
-  offset_x_ = spec.eia_offset_x_px >= 0 ? spec.eia_offset_x_px
-                                        : (spec.panel_width_px - eia_width_) / 2;
-  offset_y_ = spec.eia_offset_y_px >= 0 ? spec.eia_offset_y_px
-                                        : (spec.panel_height_px - eia_height_) / 2;
+  offset_x_ =
+      spec.eia_offset_x_px >= 0 ? spec.eia_offset_x_px : (spec.panel_width_px - eia_width_) / 2;
+  offset_y_ =
+      spec.eia_offset_y_px >= 0 ? spec.eia_offset_y_px : (spec.panel_height_px - eia_height_) / 2;
 
   column_spans_.assign(static_cast<size_t>(spec.lenses_x), PixelSpan{eia_width_, 0});
   for (int x = 0; x < eia_width_; ++x) {
@@ -129,7 +129,8 @@ std::vector<int> lensesWithin(double coordinate, double z_r, double pitch, doubl
   const double reach = pitch * z_r / (2.0 * gap);
   for (int k = 0; k < count; ++k) {
     // Column centres run left to right, row centres top to bottom (y down).
-    const double centre = y_axis ? (count * 0.5 - k - 0.5) * pitch : (k + 0.5 - count * 0.5) * pitch;
+    const double centre =
+        y_axis ? (count * 0.5 - k - 0.5) * pitch : (k + 0.5 - count * 0.5) * pitch;
     if (std::abs(centre - coordinate) <= reach) {
       lenses.push_back(k);
     }

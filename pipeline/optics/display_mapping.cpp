@@ -56,7 +56,8 @@ std::optional<SubjectStats> measureSubject(const cv::Mat& depth_mm, const DepthR
 }
 
 double paperLateralScale(const DisplayGeometry& display, double fx, double anchor_z_mm) {
-  const double reconstructed_pixel = display.centralDepthPlane() * display.pixelPitch() / display.gap();
+  const double reconstructed_pixel =
+      display.centralDepthPlane() * display.pixelPitch() / display.gap();
   return reconstructed_pixel * fx / anchor_z_mm;
 }
 
@@ -72,7 +73,8 @@ DisplayMapping computeMapping(const MappingSpec& spec, const DisplayGeometry& di
 
   DisplayMapping map;
   map.central_depth_mm = central_depth_mm;
-  map.anchor_mm = (spec.anchor == AnchorMode::Auto && stats) ? stats->median_mm : spec.fixed_anchor_mm;
+  map.anchor_mm =
+      (spec.anchor == AnchorMode::Auto && stats) ? stats->median_mm : spec.fixed_anchor_mm;
 
   switch (spec.scale) {
     case ScaleMode::Fill: {

@@ -17,9 +17,9 @@ namespace lenslet {
 class DepthRayTable;
 
 struct DisplayMapping {
-  Vec3 anchor_mm{0, 0, 1000};  // (X0, Y0, Z0), camera frame
-  double scale = 0.1;          // s
-  double depth_scale = 0.1;    // s_z
+  Vec3 anchor_mm{0, 0, 1000};      // (X0, Y0, Z0), camera frame
+  double scale = 0.1;              // s
+  double depth_scale = 0.1;        // s_z
   double central_depth_mm = 43.0;  // z_c
 
   Vec3 toDisplay(const Vec3& camera_mm) const {
@@ -34,8 +34,8 @@ struct DisplayMapping {
 
 // Robust statistics of a frame's valid points inside the working range.
 struct SubjectStats {
-  Vec3 median_mm;                    // anchor candidate
-  Vec3 lo_mm, hi_mm;                 // 2nd and 98th percentiles per axis
+  Vec3 median_mm;     // anchor candidate
+  Vec3 lo_mm, hi_mm;  // 2nd and 98th percentiles per axis
   size_t valid_points = 0;
 };
 

@@ -19,10 +19,10 @@ struct MappingSpec {
   double fill_fraction = 0.8;  // of the lens array's smaller side
   double fixed_scale = 0.1;    // display mm per camera mm, used when scale == Fixed
 
-  double depth_gain = 1.0;              // s_z = s * depth_gain before the limit below
-  double max_depth_extent_mm = 40.0;    // the display's usable depth range (s_z is capped to fit)
+  double depth_gain = 1.0;            // s_z = s * depth_gain before the limit below
+  double max_depth_extent_mm = 40.0;  // the display's usable depth range (s_z is capped to fit)
 
-  double near_mm = 500.0;   // working range of the camera; points outside are dropped
+  double near_mm = 500.0;  // working range of the camera; points outside are dropped
   double far_mm = 4500.0;
 
   // Exponential smoothing of anchor and scale over video frames: 0 = none,

@@ -1,13 +1,12 @@
 #include "pipeline/render/embree_scene.h"
 
-#include <embree3/rtcore.h>
-
 #include <cmath>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <vector>
 
+#include <embree3/rtcore.h>
 #include <fmt/format.h>
 
 namespace lenslet {
@@ -177,8 +176,7 @@ void RayScene::setMesh(const GridMesh& mesh) {
     releaseGeometries();
   }
   const bool same_arrays = m.geometry != nullptr && m.positions == mesh.positions.data() &&
-                           m.indices == mesh.triangles.data() &&
-                           m.vertices == mesh.vertexCount() &&
+                           m.indices == mesh.triangles.data() && m.vertices == mesh.vertexCount() &&
                            m.grid_triangles == mesh.gridTriangleCount();
   const bool refit = same_arrays && m.quality == RTC_BUILD_QUALITY_REFIT &&
                      refits_since_build_ < kRefitsPerRebuild;
@@ -256,32 +254,11 @@ void RayScene::intersect(const RayPacket16& rays, HitPacket16& hits) const {
 
 float RayScene::intersect1(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,
                            float tfar, uint32_t* prim) const {
-  constexpr float kInf = std::numeric_limits<float>::infinity();
-  if (empty()) {
-    return kInf;
+  const RayHit hit = intersectHit(ox, oy, oz, dx, dy, dz, tnear, tfar);
+  if (hit.hit() && prim != nullptr) {
+    *prim = hit.prim;
   }
-  RTCRayHit rh{};
-  rh.ray.org_x = ox;
-  rh.ray.org_y = oy;
-  rh.ray.org_z = oz;
-  rh.ray.dir_x = dx;
-  rh.ray.dir_y = dy;
-  rh.ray.dir_z = dz;
-  rh.ray.tnear = tnear;
-  rh.ray.tfar = tfar;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-  RTCIntersectContext context;
-  rtcInitIntersectContext(&context);
-  rtcIntersect1(impl_->scene, &context, &rh);
-  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
-    return kInf;
-  }
-  if (prim != nullptr) {
-    *prim = rh.hit.primID;
-  }
-  return rh.ray.tfar;
+  return hit.t;
 }
 
 std::string RayScene::lastError() const {

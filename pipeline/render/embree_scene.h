@@ -4,8 +4,8 @@
 
 #include <cstdint>
 #include <limits>
-#include <span>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "pipeline/mesh/grid_mesh.h"
@@ -39,9 +39,9 @@ struct TriangleMeshView {
 // One ray's closest hit with what a shader needs.
 struct RayHit {
   float t = std::numeric_limits<float>::infinity();
-  uint32_t geometry = 0xFFFFFFFFu;  // index of the mesh in setStaticMeshes
-  uint32_t prim = 0;                // triangle within that mesh
-  float u = 0, v = 0;               // barycentrics (Embree's convention)
+  uint32_t geometry = 0xFFFFFFFFu;     // index of the mesh in setStaticMeshes
+  uint32_t prim = 0;                   // triangle within that mesh
+  float u = 0, v = 0;                  // barycentrics (Embree's convention)
   float ng_x = 0, ng_y = 0, ng_z = 0;  // geometric normal, not normalised
   bool hit() const { return geometry != 0xFFFFFFFFu; }
 };

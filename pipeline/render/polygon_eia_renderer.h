@@ -43,8 +43,7 @@ class PolygonEiaRenderer {
                         ThreadPool& pool, cv::Mat& eia);
 
  private:
-  void traceLens(LensIndex lens, const RayScene& scene, const Aabb& bounds,
-                 EiaRenderStats& stats);
+  void traceLens(LensIndex lens, const RayScene& scene, const Aabb& bounds, EiaRenderStats& stats);
   void shadeLens(LensIndex lens, const GridMesh& mesh, const ColorSampler& color,
                  cv::Mat& eia) const;
 

@@ -1,11 +1,11 @@
 #include "sim/world/world_tracer.h"
 
-#include <opencv2/imgproc.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <thread>
+
+#include <opencv2/imgproc.hpp>
 
 #include "pipeline/render/embree_scene.h"
 #include "sim/world/procedural_texture.h"
@@ -112,13 +112,16 @@ cv::Mat prefilterTexture(cv::Mat texture, const LocalMesh& mesh) {
   // texture space.
   double area_mm2 = 0, area_uv = 0;
   for (size_t t = 0; t < mesh.triangleCount(); ++t) {
-    const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1], c = mesh.indices[3 * t + 2];
+    const uint32_t a = mesh.indices[3 * t], b = mesh.indices[3 * t + 1],
+                   c = mesh.indices[3 * t + 2];
     auto p = [&](uint32_t i) {
       return Vec3{mesh.positions[3 * i], mesh.positions[3 * i + 1], mesh.positions[3 * i + 2]};
     };
     area_mm2 += 0.5 * norm(cross(p(b) - p(a), p(c) - p(a)));
-    const double du1 = mesh.uvs[2 * b] - mesh.uvs[2 * a], dv1 = mesh.uvs[2 * b + 1] - mesh.uvs[2 * a + 1];
-    const double du2 = mesh.uvs[2 * c] - mesh.uvs[2 * a], dv2 = mesh.uvs[2 * c + 1] - mesh.uvs[2 * a + 1];
+    const double du1 = mesh.uvs[2 * b] - mesh.uvs[2 * a],
+                 dv1 = mesh.uvs[2 * b + 1] - mesh.uvs[2 * a + 1];
+    const double du2 = mesh.uvs[2 * c] - mesh.uvs[2 * a],
+                 dv2 = mesh.uvs[2 * c + 1] - mesh.uvs[2 * a + 1];
     area_uv += 0.5 * std::abs(du1 * dv2 - du2 * dv1);
   }
   if (!(area_mm2 > 0) || !(area_uv > 0)) {

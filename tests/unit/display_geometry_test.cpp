@@ -1,16 +1,19 @@
 // Every formula of optics.md against hand-computed cases.
 
-#include <gtest/gtest.h>
+#include "pipeline/optics/display_geometry.h"
 
 #include <cmath>
 
-#include "pipeline/optics/display_geometry.h"
+#include <gtest/gtest.h>
+
 #include "pipeline/optics/display_mapping.h"
 
 namespace lenslet {
 namespace {
 
-DisplaySpec paperSpec() { return DisplaySpec{}; }  // Table 1: 30 x 30, 5 mm, 28 px per lens
+DisplaySpec paperSpec() {
+  return DisplaySpec{};
+}  // Table 1: 30 x 30, 5 mm, 28 px per lens
 
 DisplaySpec exactSpec() {
   DisplaySpec s;

@@ -1,13 +1,13 @@
 // The ray-tracing scene: dropped triangles are transparent, and refitting the
 // fixed-topology grid gives the same image as building it afresh.
 
-#include <gtest/gtest.h>
+#include "pipeline/render/embree_scene.h"
 
 #include <cmath>
 
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
-#include "pipeline/render/embree_scene.h"
 #include "pipeline/render/frame_renderer.h"
 #include "tests/support/synthetic_frames.h"
 

@@ -1,8 +1,8 @@
-#include <gtest/gtest.h>
+#include "pipeline/render/point_cloud_eia.h"
 
 #include <set>
 
-#include "pipeline/render/point_cloud_eia.h"
+#include <gtest/gtest.h>
 
 namespace lenslet {
 namespace {
@@ -32,16 +32,24 @@ TEST(PointCloudEia, SinglePointLightsOnePixelPerLensAtTheHandComputedPixels) {
   ASSERT_EQ(lit.size(), 9u);
   // Lens (15, 15): q = (2.954545, -3.863636) -> pixel (436, 441) (display_geometry_test).
   EXPECT_TRUE(lit.count({436, 441}));
-  // Lens (14, 13) at (-2.5, 7.5): q = c + (c - P) g/43 = (-2.5 - 3.5 * 0.30303, 7.5 + 5.5 * 0.30303)
-  // = (-3.560606, 9.166667) -> px = floor(-19.939 + 420) = 400, py = floor(420 - 51.333) = 368.
+  // Lens (14, 13) at (-2.5, 7.5): q = c + (c - P) g/43 = (-2.5 - 3.5 * 0.30303, 7.5 + 5.5 *
+  // 0.30303) = (-3.560606, 9.166667) -> px = floor(-19.939 + 420) = 400, py = floor(420 - 51.333) =
+  // 368.
   EXPECT_TRUE(lit.count({400, 368}));
   // Exactly one pixel in each of the nine lenses.
   std::set<std::pair<int, int>> lenses;
   for (const auto& [x, y] : lit) {
     lenses.insert({x / 28, y / 28});
   }
-  EXPECT_EQ(lenses, (std::set<std::pair<int, int>>{{14, 13}, {15, 13}, {16, 13}, {14, 14}, {15, 14},
-                                                   {16, 14}, {14, 15}, {15, 15}, {16, 15}}));
+  EXPECT_EQ(lenses, (std::set<std::pair<int, int>>{{14, 13},
+                                                   {15, 13},
+                                                   {16, 13},
+                                                   {14, 14},
+                                                   {15, 14},
+                                                   {16, 14},
+                                                   {14, 15},
+                                                   {15, 15},
+                                                   {16, 15}}));
 }
 
 TEST(PointCloudEia, NearerPointWinsTheZBuffer) {
@@ -51,7 +59,7 @@ TEST(PointCloudEia, NearerPointWinsTheZBuffer) {
   PointCloud cloud;
   // Two points on one line through lens (15, 15)'s centre project to the same pixel there.
   const Vec3 c = d.lensCenter({15, 15});
-  const Vec3 dir = normalized(Vec3{0.1, 0.05, 1.0});  // q - c = -(0.1, 0.05) g: inside the cell
+  const Vec3 dir = normalized(Vec3{0.1, 0.05, 1.0});   // q - c = -(0.1, 0.05) g: inside the cell
   cloud.positions = {c + dir * 40.0, c + dir * 50.0};  // the second is nearer the viewer
   cloud.colors = {{255, 0, 0}, {0, 0, 255}};
   cv::Mat eia(d.eiaHeight(), d.eiaWidth(), CV_8UC3);

@@ -1,11 +1,10 @@
 // The polygon EIA and its CIIR on analytic scenes: focus, orientation,
 // occlusion and the absence of holes.
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <cstdio>
 
+#include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/eval/ciir.h"
@@ -32,8 +31,7 @@ MappingSpec fixedMapping(double scale) {
 // i.e. 6-10 mm on the display at s = 0.15.
 cv::Vec3b smoothTexture(double x, double y) {
   auto level = [](double v) { return static_cast<uint8_t>(std::lround(128 + 90 * v)); };
-  return {level(std::sin(x / 9.0)), level(std::cos(y / 11.0)),
-          level(std::sin((x + y) / 7.0))};
+  return {level(std::sin(x / 9.0)), level(std::cos(y / 11.0)), level(std::sin((x + y) / 7.0))};
 }
 
 // The image a perfect reconstruction at the plane shows: output pixel centre
@@ -123,7 +121,8 @@ double correlation(const cv::Mat& a, const cv::Mat& b) {
 
 TEST(PolygonEia, LetterReadsUnmirroredAsTheViewerSeesIt) {
   const double s = 0.15;
-  const RgbdFrame frame = testing::planeFrame(1000.0, letterF, kinectLikeDepth(), kinectLikeDepth());
+  const RgbdFrame frame =
+      testing::planeFrame(1000.0, letterF, kinectLikeDepth(), kinectLikeDepth());
   const Rendered r = renderFrame(frame, fixedMapping(s), ModelMethod::Polygon, 43.0);
   const DisplayGeometry d{DisplaySpec{}};
   const cv::Mat ciir = reconstructCiir(r.eia, d, 43.0);
@@ -167,7 +166,8 @@ TEST(PolygonEia, OrthoscopicShowsTheNearSquareDirectPickupTheFarPlane) {
   const DisplayGeometry d{DisplaySpec{}};
   const Rendered ortho =
       renderFrame(frame, mapping, ModelMethod::PolygonEdge, 43.0, Pickup::Orthoscopic);
-  const Rendered direct = renderFrame(frame, mapping, ModelMethod::PolygonEdge, 43.0, Pickup::Direct);
+  const Rendered direct =
+      renderFrame(frame, mapping, ModelMethod::PolygonEdge, 43.0, Pickup::Direct);
 
   // Along each pixel's line c + t d: where does it cross z = 43 (far plane)
   // and z = 88 (square, display half-size 7.5 mm)? The camera cannot see the

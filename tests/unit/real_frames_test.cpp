@@ -1,12 +1,11 @@
 // The real RGB-D frames of shared/data render in every method, and at the
 // paper's lateral scale the point cloud leaves far more holes than the mesh.
 
-#include <gtest/gtest.h>
-
 #include <cstdio>
 #include <ostream>
 #include <string>
 
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
 #include "pipeline/camera/camera_file.h"
@@ -35,7 +34,9 @@ const RealFrame kFrames[] = {
 };
 
 // Names the frame in test output instead of dumping its bytes.
-void PrintTo(const RealFrame& f, std::ostream* os) { *os << f.name; }
+void PrintTo(const RealFrame& f, std::ostream* os) {
+  *os << f.name;
+}
 
 RgbdFrame load(const RealFrame& f) {
   const std::string data = std::string(LENSLET_SHARED_DATA_DIR) + "/rgbd/";
@@ -86,8 +87,9 @@ TEST_P(RealFrames, RenderInEveryMethodAndThePointCloudHasFarMoreHoles) {
       EXPECT_GT(r.points, 10000u);
     }
   }
-  std::printf("%s at the paper's scale: empty fraction polygon %.4f, polygon-edge %.4f, points %.4f\n",
-              GetParam().name, empty[0], empty[1], empty[2]);
+  std::printf(
+      "%s at the paper's scale: empty fraction polygon %.4f, polygon-edge %.4f, points %.4f\n",
+      GetParam().name, empty[0], empty[1], empty[2]);
   // Far below: at most half, and at least 8 % of the array's pixels apart.
   // (The polygon's own empty pixels are the frame's missing depth.)
   EXPECT_LT(empty[0] * 2.0, empty[2]);

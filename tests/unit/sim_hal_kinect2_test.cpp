@@ -2,12 +2,11 @@
 // the ray-traced world reach a consumer through the same DepthCamera path a
 // real camera uses, and the same seed gives the same frames.
 
-#include <gtest/gtest.h>
-
 #include <optional>
 #include <variant>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <toml++/toml.h>
 
@@ -23,8 +22,8 @@ std::vector<RgbdFrame> capture(int frames, const char* settings) {
   registerSimBackends();
   hal::SimulatedClock clock;
   const toml::table root = toml::parse(settings, std::string("sim.toml"));
-  const hal::BackendContext ctx{clock, root["camera"]["sim"].as_table(), "sim.toml", "camera.sim",
-                                {}};
+  const hal::BackendContext ctx{
+      clock, root["camera"]["sim"].as_table(), "sim.toml", "camera.sim", {}};
   auto made = hal::createCamera("sim", ctx);
   EXPECT_TRUE(made.ok()) << (made.ok() ? "" : made.error().message);
   hal::DepthCamera& camera = **made;
@@ -96,8 +95,8 @@ scene = "basic"
 sed = 3
 )",
                                        std::string("sim.toml"));
-  const hal::BackendContext ctx{clock, root["camera"]["sim"].as_table(), "sim.toml", "camera.sim",
-                                {}};
+  const hal::BackendContext ctx{
+      clock, root["camera"]["sim"].as_table(), "sim.toml", "camera.sim", {}};
   auto made = hal::createCamera("sim", ctx);
   ASSERT_FALSE(made.ok());
   EXPECT_NE(made.error().message.find("sim.toml:6"), std::string::npos) << made.error().message;

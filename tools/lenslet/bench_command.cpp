@@ -43,7 +43,8 @@ int runBench(const BenchOptions& o) {
   }
   const UnitConfig& cfg = *config;
   const std::string dir = o.data_dir + "/rgbd/kinect2-overhead";
-  auto camera = loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/kinect2-overhead.toml");
+  auto camera =
+      loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/kinect2-overhead.toml");
   if (!camera) {
     reportError(cmd, camera.error().message);
     return kExitFailure;
@@ -88,7 +89,8 @@ int runBench(const BenchOptions& o) {
   // refitted, for the ratio below.
   std::vector<double> rebuild_ms, rebuild_ray_ms;
   {
-    FrameRenderer rebuilding(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool, BuildQuality::Low);
+    FrameRenderer rebuilding(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool,
+                             BuildQuality::Low);
     rebuilding.render(*frame, ModelMethod::Polygon, z_c, points_eia);
     for (int k = 0; k < std::max(3, o.frames / 3); ++k) {
       const FrameResult r = rebuilding.render(*frame, ModelMethod::Polygon, z_c, points_eia);
@@ -107,16 +109,18 @@ int runBench(const BenchOptions& o) {
   fmt::print("# {} frames, {} threads, EIA {}x{}, {} triangles, {} rays traced of {}\n", o.frames,
              pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles, rays,
              static_cast<size_t>(display.eiaWidth()) * display.eiaHeight());
-  for (const char* name : {"mapping", "mesh", "bvh_build", "ray_pass", "shading", "point_cloud_eia", "ciir"}) {
+  for (const char* name :
+       {"mapping", "mesh", "bvh_build", "ray_pass", "shading", "point_cloud_eia", "ciir"}) {
     fmt::print("stage={} median_ms={:.2f}\n", name, median(stages[name]));
   }
   // Ratios measured in this run, so that they hold on any machine.
   fmt::print("ratio refit_vs_low_rebuild build={:.2f} ray_pass={:.2f}\n",
              median(stages["bvh_build"]) / median(rebuild_ms),
              median(stages["ray_pass"]) / median(rebuild_ray_ms));
-  fmt::print("ratio rays_traced_vs_pixels={:.3f}\n",
-             static_cast<double>(rays) /
-                 static_cast<double>(static_cast<size_t>(display.eiaWidth()) * display.eiaHeight()));
+  fmt::print(
+      "ratio rays_traced_vs_pixels={:.3f}\n",
+      static_cast<double>(rays) /
+          static_cast<double>(static_cast<size_t>(display.eiaWidth()) * display.eiaHeight()));
   const double f = median(frame_ms);
   fmt::print("frame_ms={:.2f} fps={:.1f}\n", f, 1000.0 / f);
   return kExitOk;
@@ -126,8 +130,8 @@ int runBench(const BenchOptions& o) {
 
 Runner addBenchCommand(CLI::App& app) {
   auto o = std::make_shared<BenchOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "bench", "Time each stage of the polygon EIA for a Kinect v2-sized frame");
+  CLI::App* sub =
+      app.add_subcommand("bench", "Time each stage of the polygon EIA for a Kinect v2-sized frame");
   sub->add_option("--config", o->config, "Unit configuration (TOML); built-in defaults if omitted")
       ->check(CLI::ExistingFile);
   sub->add_option("--frames", o->frames, "Frames to time (medians are reported)")

@@ -123,7 +123,8 @@ int runEval(const EvalOptions& o) {
         rows.push_back({scene_name, z, m.name, psnrDb(rec, truth), ssimLuma(rec, truth)});
         ciir_row.push_back({fmt::format("{}, CIIR {:g} mm", m.name, z), rec});
         if (!o.quick) {
-          const fs::path file = fs::path(o.out) / fmt::format("{}-{:g}mm-{}-eia.png", scene_name, z, m.name);
+          const fs::path file =
+              fs::path(o.out) / fmt::format("{}-{:g}mm-{}-eia.png", scene_name, z, m.name);
           if (auto s = writeImage(file, eias[m.name]); !s) {
             reportError(cmd, s.error().message);
             return kExitFailure;
@@ -140,9 +141,12 @@ int runEval(const EvalOptions& o) {
         sheet.push_back(std::move(ciir_row));
       }
       ++done;
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       const EvalRow* r = &rows[rows.size() - 3];
-      fmt::print(stderr, "eval [{}/{}] {} {:g} mm: points {:.1f} dB, polygon {:.1f} dB, polygon-edge {:.1f} dB ({:.0f} s)\n",
+      fmt::print(stderr,
+                 "eval [{}/{}] {} {:g} mm: points {:.1f} dB, polygon {:.1f} dB, polygon-edge "
+                 "{:.1f} dB ({:.0f} s)\n",
                  done, total, scene_name, z, r[0].psnr_db, r[1].psnr_db, r[2].psnr_db, elapsed);
     }
     if (make_sheet) {
@@ -166,7 +170,9 @@ int runEval(const EvalOptions& o) {
   }
   if (!sheet.empty()) {
     if (auto s = writeImage(out / fmt::format("contact-sheet-{}.png", o.sheet_scene),
-                            contactSheet(sheet, 300, fmt::format("scene '{}': EIAs and CIIR at 32 / 43 / 53 mm", o.sheet_scene)));
+                            contactSheet(sheet, 300,
+                                         fmt::format("scene '{}': EIAs and CIIR at 32 / 43 / 53 mm",
+                                                     o.sheet_scene)));
         !s) {
       reportError(cmd, s.error().message);
       return kExitFailure;

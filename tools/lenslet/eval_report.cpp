@@ -101,8 +101,8 @@ std::optional<double> paperPsnr(const std::string& scene, double plane_mm,
 Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows) {
   std::string text = "scene,plane_mm,method,psnr_db,ssim\n";
   for (const auto& r : rows) {
-    text += fmt::format("{},{:g},{},{:.3f},{:.4f}\n", r.scene, r.plane_mm, r.method, r.psnr_db,
-                        r.ssim);
+    text +=
+        fmt::format("{},{:g},{},{:.3f},{:.4f}\n", r.scene, r.plane_mm, r.method, r.psnr_db, r.ssim);
   }
   return writeText(path, text);
 }
@@ -111,8 +111,9 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
                             const std::string& settings) {
   std::string md = "# Lenslet evaluation: PSNR of CIIR reconstructions (Fig. 14 layout)\n\n";
   md += settings + "\n\n";
-  md += "PSNR in dB against the CIIR of the ground-truth EIA at the same plane; the paper's value "
-        "in brackets where it measured one. SSIM (luma) after the slash.\n\n";
+  md +=
+      "PSNR in dB against the CIIR of the ground-truth EIA at the same plane; the paper's value "
+      "in brackets where it measured one. SSIM (luma) after the slash.\n\n";
   const auto scenes = scenesOf(rows);
   const auto planes = planesOf(rows);
   for (const auto& method : kMethods) {
@@ -183,7 +184,9 @@ cv::Mat plotResults(const std::vector<EvalRow>& rows) {
     y_max = std::max(y_max, r.psnr_db);
   }
   y_max = std::ceil(y_max / 5.0) * 5.0 + 5.0;
-  auto yOf = [&](double v) { return top + height - static_cast<int>(std::lround(v / y_max * height)); };
+  auto yOf = [&](double v) {
+    return top + height - static_cast<int>(std::lround(v / y_max * height));
+  };
   const auto font = cv::FONT_HERSHEY_SIMPLEX;
   // Axes and grid.
   for (double v = 0; v <= y_max + 1e-9; v += 5) {
@@ -202,8 +205,8 @@ cv::Mat plotResults(const std::vector<EvalRow>& rows) {
       for (size_t m = 0; m < kMethods.size(); ++m) {
         const int x = x0 + static_cast<int>(m) * bar_w;
         if (const EvalRow* r = find(rows, s, z, kMethods[m])) {
-          cv::rectangle(img, {x, yOf(r->psnr_db)}, {x + bar_w - 3, yOf(0)}, methodColor(kMethods[m]),
-                        cv::FILLED);
+          cv::rectangle(img, {x, yOf(r->psnr_db)}, {x + bar_w - 3, yOf(0)},
+                        methodColor(kMethods[m]), cv::FILLED);
         }
         if (const auto paper = paperPsnr(s, z, kMethods[m])) {
           const int y = yOf(*paper);
@@ -213,7 +216,8 @@ cv::Mat plotResults(const std::vector<EvalRow>& rows) {
       cv::putText(img, fmt::format("{:g}mm", z), {x0, top + height + 20}, font, 0.42,
                   cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
       if (z == planes.front()) {
-        cv::putText(img, s, {x0, top + height + 42}, font, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+        cv::putText(img, s, {x0, top + height + 42}, font, 0.5, cv::Scalar(0, 0, 0), 1,
+                    cv::LINE_AA);
       }
       ++g;
     }
@@ -221,8 +225,10 @@ cv::Mat plotResults(const std::vector<EvalRow>& rows) {
   // Legend.
   int lx = left;
   for (const auto& m : kMethods) {
-    cv::rectangle(img, {lx, top + height + 65}, {lx + 18, top + height + 83}, methodColor(m), cv::FILLED);
-    cv::putText(img, m, {lx + 24, top + height + 80}, font, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::rectangle(img, {lx, top + height + 65}, {lx + 18, top + height + 83}, methodColor(m),
+                  cv::FILLED);
+    cv::putText(img, m, {lx + 24, top + height + 80}, font, 0.5, cv::Scalar(0, 0, 0), 1,
+                cv::LINE_AA);
     lx += 170;
   }
   return img;

@@ -15,16 +15,17 @@
 namespace lenslet::tool {
 
 struct EvalRow {
-  std::string scene;   // basic, complicated, multi
+  std::string scene;    // basic, complicated, multi
   double plane_mm = 0;  // 32, 43, 53
-  std::string method;  // points, polygon, polygon-edge
+  std::string method;   // points, polygon, polygon-edge
   double psnr_db = 0;
   double ssim = 0;
 };
 
 // The paper's Fig. 14 values (dB) for its three objects, in the order of our
 // built-in scenes; nullopt for methods the paper did not measure.
-std::optional<double> paperPsnr(const std::string& scene, double plane_mm, const std::string& method);
+std::optional<double> paperPsnr(const std::string& scene, double plane_mm,
+                                const std::string& method);
 
 Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows);
 Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& rows,

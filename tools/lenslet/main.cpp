@@ -14,7 +14,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   using namespace lenslet::tool;
   std::vector<std::pair<CLI::App*, Runner>> commands;
-  for (auto add : {addRenderCommand, addCiirCommand, addPsnrCommand, addBenchCommand, addEvalCommand}) {
+  for (auto add :
+       {addRenderCommand, addCiirCommand, addPsnrCommand, addBenchCommand, addEvalCommand}) {
     Runner run = add(app);
     commands.emplace_back(app.get_subcommands({}).back(), std::move(run));
   }

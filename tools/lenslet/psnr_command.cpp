@@ -37,7 +37,8 @@ int runPsnr(const PsnrOptions& o) {
   }
   const double psnr = psnrDb(*a, *b);
   const double ssim = ssimLuma(*a, *b);
-  fmt::print("psnr_db={} ssim={:.4f}\n", std::isinf(psnr) ? std::string("inf") : fmt::format("{:.2f}", psnr), ssim);
+  fmt::print("psnr_db={} ssim={:.4f}\n",
+             std::isinf(psnr) ? std::string("inf") : fmt::format("{:.2f}", psnr), ssim);
   return kExitOk;
 }
 

@@ -85,8 +85,9 @@ int runRender(const RenderOptions& o) {
                                    : o.preset_mm;
 
   // Refuse unwritable outputs before the work, so that nothing is half written.
-  for (const auto& [path, option] : {std::pair{o.out, "--out"}, std::pair{o.panel_out, "--panel-out"},
-                                     std::pair{o.mesh_out, "--mesh-out"}}) {
+  for (const auto& [path, option] :
+       {std::pair{o.out, "--out"}, std::pair{o.panel_out, "--panel-out"},
+        std::pair{o.mesh_out, "--mesh-out"}}) {
     if (auto ok = checkOutputPath(path, option); !ok) {
       reportError(cmd, ok.error().message);
       return kExitFailure;
@@ -120,9 +121,10 @@ int runRender(const RenderOptions& o) {
     return kExitFailure;
   }
   const DisplayGeometry& display = renderer.display();
-  fmt::print("method={} z_c={:.1f}mm scale={:.4f} depth_scale={:.4f} anchor=({:.1f},{:.1f},{:.1f})mm\n",
-             o.method, central_depth, result.mapping.scale, result.mapping.depth_scale,
-             result.mapping.anchor_mm.x, result.mapping.anchor_mm.y, result.mapping.anchor_mm.z);
+  fmt::print(
+      "method={} z_c={:.1f}mm scale={:.4f} depth_scale={:.4f} anchor=({:.1f},{:.1f},{:.1f})mm\n",
+      o.method, central_depth, result.mapping.scale, result.mapping.depth_scale,
+      result.mapping.anchor_mm.x, result.mapping.anchor_mm.y, result.mapping.anchor_mm.z);
   fmt::print("model: {} triangles, {} points; empty_fraction={:.4f}; {:.1f} ms\n", result.triangles,
              result.points, emptyFraction(eia, display, cfg.render.background_rgb),
              result.timings.total_ms);
@@ -146,8 +148,8 @@ int runRender(const RenderOptions& o) {
     const ColorSampler color(frame->camera, frame->color, result.mapping);
     const std::vector<uint8_t> rgb = meshVertexColorsRgb(mesh, color);
     const std::vector<uint32_t> faces = mesh.keptTriangles();
-    auto written = writePlyMesh(o.mesh_out, std::span(mesh.positions.data(), 3 * mesh.vertexCount()),
-                                rgb, faces);
+    auto written = writePlyMesh(
+        o.mesh_out, std::span(mesh.positions.data(), 3 * mesh.vertexCount()), rgb, faces);
     if (!written) {
       reportError(cmd, written.error().message);
       return kExitFailure;
@@ -186,8 +188,9 @@ Runner addRenderCommand(CLI::App& app) {
   sub->add_option("--pickup", o->pickup, "Ray model: orthoscopic (default) or direct")
       ->check(CLI::IsMember({"orthoscopic", "direct"}));
   sub->add_option("--out", o->out, "Output EIA (PNG)")->required();
-  sub->add_option("--panel-out", o->panel_out, "Also write the whole panel image with the EIA at "
-                                               "its calibrated offset");
+  sub->add_option("--panel-out", o->panel_out,
+                  "Also write the whole panel image with the EIA at "
+                  "its calibrated offset");
   sub->add_option("--mesh-out", o->mesh_out, "Also write the polygon model as binary PLY");
   return [o] { return runRender(*o); };
 }

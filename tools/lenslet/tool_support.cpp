@@ -35,7 +35,8 @@ Status checkOutputPath(const std::string& path, const std::string& option) {
 }
 
 CLI::Validator finiteNumber(double lo, double hi, bool allow_zero) {
-  const std::string description = fmt::format("FINITE in [{} - {}]{}", lo, hi, allow_zero ? "" : ", not 0");
+  const std::string description =
+      fmt::format("FINITE in [{} - {}]{}", lo, hi, allow_zero ? "" : ", not 0");
   return CLI::Validator(
       [lo, hi, allow_zero](std::string& text) -> std::string {
         double value = 0;
