@@ -13,12 +13,14 @@ frame="$root/../shared/data/rgbd/kinect2-overhead"
 mkdir -p "$out"
 
 for method in polygon points; do
+  mesh_option=""
+  [ "$method" = polygon ] && mesh_option="--mesh-out $out/model.ply"
+  # shellcheck disable=SC2086
   "$lenslet" render --config "$root/config/lenslet.toml" \
     --camera "$root/config/cameras/kinect2-overhead.toml" \
     --depth "$frame/depth_0_mm.png" --color "$frame/color_0.png" \
     --method "$method" --preset 43 \
-    --out "$out/eia-$method.png" --panel-out "$out/panel-$method.png" \
-    ${method:+$( [ "$method" = polygon ] && echo "--mesh-out $out/model.ply")}
+    --out "$out/eia-$method.png" --panel-out "$out/panel-$method.png" $mesh_option
   for z in 32 43 53; do
     "$lenslet" ciir --config "$root/config/lenslet.toml" --eia "$out/eia-$method.png" --z "$z" \
       --out "$out/ciir-$method-${z}mm.png"
