@@ -144,8 +144,11 @@ void torus(Builder& b, const ShapeDesc& s) {
       const Vec3 normal{std::cos(psi) * std::cos(phi), std::cos(psi) * std::sin(phi),
                         std::sin(psi)};
       const Vec3 centre{R * std::cos(phi), R * std::sin(phi), 0};
-      grid[static_cast<size_t>(i) * (n + 1) + static_cast<size_t>(j)] = b.vertex(
-          centre + normal * r, normal, static_cast<double>(j) / n, static_cast<double>(i) / m);
+      // u runs against phi: seen from the side the camera faces (-z), text then
+      // reads left to right instead of mirrored.
+      grid[static_cast<size_t>(i) * (n + 1) + static_cast<size_t>(j)] =
+          b.vertex(centre + normal * r, normal, 1.0 - static_cast<double>(j) / n,
+                   static_cast<double>(i) / m);
     }
   }
   auto at = [&](int i, int j) {
