@@ -21,6 +21,8 @@
 
 #include <toml++/toml.h>
 
+#include "pipeline/core/toml_names.h"
+
 namespace lenslet {
 namespace {
 
@@ -56,29 +58,7 @@ std::string formatRange(double lo, double hi, std::string_view unit) {
 }
 
 std::string typeName(const toml::node& node) {
-  switch (node.type()) {
-    case toml::node_type::table:
-      return "table";
-    case toml::node_type::array:
-      return "array";
-    case toml::node_type::string:
-      return "string";
-    case toml::node_type::integer:
-      return "integer";
-    case toml::node_type::floating_point:
-      return "float";
-    case toml::node_type::boolean:
-      return "boolean";
-    case toml::node_type::date:
-      return "date";
-    case toml::node_type::time:
-      return "time";
-    case toml::node_type::date_time:
-      return "date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
+  return std::string(tomlBareTypeName(node.type()));
 }
 
 // One parse: the source name, the first error (later reads become no-ops, so

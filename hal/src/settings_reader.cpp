@@ -6,34 +6,13 @@
 #include <utility>
 
 #include "hal/backend_registry.h"
+#include "pipeline/core/toml_names.h"
 
 namespace lenslet::hal {
 namespace {
 
 std::string typeName(const toml::node& node) {
-  switch (node.type()) {
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-    case toml::node_type::none:
-      break;
-  }
-  return "nothing";
+  return std::string(tomlTypeName(node.type()));
 }
 
 std::string formatNumber(double v) {

@@ -15,6 +15,8 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "pipeline/core/toml_names.h"
+
 namespace lenslet {
 
 namespace {
@@ -22,34 +24,12 @@ namespace {
 constexpr double kRotationTolerance = 1e-3;
 constexpr int64_t kMaxImageSide = 65535;  // beyond any real sensor; keeps int arithmetic safe
 
-const char* typeName(toml::node_type type) {
-  switch (type) {
-    case toml::node_type::none:
-      return "nothing";
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-  }
-  return "an unknown type";
+std::string_view typeName(toml::node_type type) {
+  return tomlTypeName(type);
 }
 
 std::string joinKey(std::string_view prefix, std::string_view key) {
-  return prefix.empty() ? std::string(key) : fmt::format("{}.{}", prefix, key);
+  return joinTomlKey(prefix, key);
 }
 
 // Everything a message needs to say where it is.

@@ -16,6 +16,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <toml++/toml.h>
 
+#include "pipeline/core/toml_names.h"
+
 // Assigns the value of a Result-returning expression or returns its error.
 #define LENSLET_SIM_ASSIGN(lhs, expr) \
   do {                                \
@@ -88,34 +90,12 @@ constexpr int kMinTexturePx = 16;
 constexpr int kMaxTexturePx = 8192;
 constexpr int kMaxGrid = 4096;
 
-const char* typeName(const toml::node& node) {
-  switch (node.type()) {
-    case toml::node_type::none:
-      return "nothing";
-    case toml::node_type::table:
-      return "a table";
-    case toml::node_type::array:
-      return "an array";
-    case toml::node_type::string:
-      return "a string";
-    case toml::node_type::integer:
-      return "an integer";
-    case toml::node_type::floating_point:
-      return "a float";
-    case toml::node_type::boolean:
-      return "a boolean";
-    case toml::node_type::date:
-      return "a date";
-    case toml::node_type::time:
-      return "a time";
-    case toml::node_type::date_time:
-      return "a date-time";
-  }
-  return "an unknown type";
+std::string_view typeName(const toml::node& node) {
+  return tomlTypeName(node.type());
 }
 
 std::string joinKey(std::string_view prefix, std::string_view key) {
-  return prefix.empty() ? std::string(key) : fmt::format("{}.{}", prefix, key);
+  return joinTomlKey(prefix, key);
 }
 
 // Says where every problem is: source file, line, full key.
