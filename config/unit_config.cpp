@@ -636,15 +636,11 @@ UnitConfig defaultUnitConfig() {
 }
 
 Result<UnitConfig> parseUnitConfig(std::string_view toml_text, const std::string& source_name) {
-  toml::table root;
-  try {
-    root = toml::parse(toml_text, source_name);
-  } catch (const toml::parse_error& e) {
-    const toml::source_position& at = e.source().begin;
-    return Error{source_name + ":" + std::to_string(at.line) + ":" + std::to_string(at.column) +
-                 ": " + std::string(e.description())};
+  auto root = parseTomlDocument(toml_text, source_name);
+  if (!root) {
+    return root.error();
   }
-  return readConfig(root, source_name);
+  return readConfig(*root, source_name);
 }
 
 Result<UnitConfig> loadUnitConfig(const std::filesystem::path& path) {

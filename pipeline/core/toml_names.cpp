@@ -1,6 +1,28 @@
 #include "pipeline/core/toml_names.h"
 
+#include <fmt/format.h>
+
 namespace lenslet {
+
+Result<toml::table> parseTomlDocument(std::string_view text, const std::string& source_name) {
+  auto syntaxError = [&](const toml::parse_error& e) {
+    return Error{fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, e.source().begin.line,
+                             e.source().begin.column, e.description())};
+  };
+#if TOML_EXCEPTIONS
+  try {
+    return toml::parse(text, std::string_view{source_name});
+  } catch (const toml::parse_error& e) {
+    return syntaxError(e);
+  }
+#else
+  toml::parse_result parsed = toml::parse(text, std::string_view{source_name});
+  if (!parsed) {
+    return syntaxError(parsed.error());
+  }
+  return std::move(parsed).table();
+#endif
+}
 
 std::string_view tomlTypeName(toml::node_type type) {
   switch (type) {

@@ -741,23 +741,11 @@ Result<ObjectDesc> parseBackground(const Checker& c, const toml::node& node) {
 
 Result<SceneDescription> parseScene(std::string_view text, const std::string& source_name,
                                     const fs::path& base_dir) {
-  toml::table root;
-#if TOML_EXCEPTIONS
-  try {
-    root = toml::parse(text, std::string_view{source_name});
-  } catch (const toml::parse_error& e) {
-    return Error{fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, e.source().begin.line,
-                             e.source().begin.column, e.description())};
+  auto document = parseTomlDocument(text, source_name);
+  if (!document) {
+    return document.error();
   }
-#else
-  toml::parse_result parsed = toml::parse(text, std::string_view{source_name});
-  if (!parsed) {
-    const toml::parse_error& e = parsed.error();
-    return Error{fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, e.source().begin.line,
-                             e.source().begin.column, e.description())};
-  }
-  root = std::move(parsed).table();
-#endif
+  const toml::table root = std::move(document).value();
 
   const Checker c(source_name, base_dir);
   LENSLET_SIM_CHECK(
