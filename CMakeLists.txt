@@ -9,6 +9,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
+# ccache, where a developer has it, shares objects between build trees.
+find_program(LENSLET_CCACHE ccache)
+if(LENSLET_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${LENSLET_CCACHE})
+endif()
+
 option(LENSLET_WERROR "Treat compiler warnings as errors" ON)
 option(LENSLET_BUILD_TESTS "Build the GoogleTest suite" ON)
 set(LENSLET_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' (ASan+UBSan) or 'thread' (TSan)")

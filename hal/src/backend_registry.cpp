@@ -78,7 +78,45 @@ Registry<ButtonInput>& buttons() {
   return registry;
 }
 
+struct ProbeRegistry {
+  std::mutex mutex;
+  std::map<std::string, CameraProbe, std::less<>> probes;
+};
+
+ProbeRegistry& probes() {
+  static ProbeRegistry registry;
+  return registry;
+}
+
 }  // namespace
+
+void registerCameraProbe(const std::string& name, CameraProbe probe) {
+  if (name.empty() || !probe) {
+    throw std::logic_error("register camera probe: empty name or probe");
+  }
+  auto& registry = probes();
+  const std::lock_guard lock(registry.mutex);
+  if (!registry.probes.emplace(name, std::move(probe)).second) {
+    throw std::logic_error("camera probe '" + name + "' registered twice");
+  }
+}
+
+std::vector<CameraInfo> probeCameras() {
+  std::vector<CameraProbe> all;
+  {
+    auto& registry = probes();
+    const std::lock_guard lock(registry.mutex);
+    for (const auto& entry : registry.probes) {
+      all.push_back(entry.second);
+    }
+  }
+  std::vector<CameraInfo> found;
+  for (const auto& probe : all) {  // outside the lock: a probe may take a while
+    auto infos = probe();
+    found.insert(found.end(), infos.begin(), infos.end());
+  }
+  return found;
+}
 
 void registerCameraBackend(const std::string& name, BackendFactory<DepthCamera> factory) {
   cameras().add(name, std::move(factory));

@@ -182,3 +182,31 @@ TEST(HalSettingsReader, AbsentTableKeepsDefaultsAndReportsTheFirstProblem) {
 
 }  // namespace
 }  // namespace lenslet::hal
+
+namespace lenslet::hal {
+namespace {
+
+TEST(HalRegistry, ProbesReportWhatEachBackendSees) {
+  registerCameraProbe("probe-test-a", [] {
+    return std::vector<CameraInfo>{{"probe-test-a", "Test camera", "serial-1", "1.0", {"depth"}, ""}};
+  });
+  registerCameraProbe("probe-test-b", [] {
+    return std::vector<CameraInfo>{{"probe-test-b", "Test camera", "/dev/x", "", {}, "busy"}};
+  });
+  EXPECT_THROW(registerCameraProbe("probe-test-a", [] { return std::vector<CameraInfo>{}; }),
+               std::logic_error);
+  EXPECT_THROW(registerCameraProbe("", [] { return std::vector<CameraInfo>{}; }), std::logic_error);
+  const auto found = probeCameras();
+  const auto a = std::find_if(found.begin(), found.end(),
+                              [](const CameraInfo& info) { return info.backend == "probe-test-a"; });
+  const auto b = std::find_if(found.begin(), found.end(),
+                              [](const CameraInfo& info) { return info.backend == "probe-test-b"; });
+  ASSERT_NE(a, found.end());
+  ASSERT_NE(b, found.end());
+  EXPECT_EQ(a->id, "serial-1");
+  EXPECT_EQ(b->problem, "busy");
+  EXPECT_LT(a - found.begin(), b - found.begin());  // by backend name
+}
+
+}  // namespace
+}  // namespace lenslet::hal

@@ -59,6 +59,29 @@ Result<std::unique_ptr<Display>> createDisplay(std::string_view name, const Back
 Result<std::unique_ptr<ButtonInput>> createButtons(std::string_view name,
                                                    const BackendContext& ctx);
 
+// What a camera backend can see without opening a stream, for `lenslet
+// probe` (a user's first step). A backend that can enumerate devices
+// registers a probe beside its factory; a probe never throws, and reports a
+// device it cannot query as a CameraInfo with `problem` set.
+struct CameraInfo {
+  std::string backend;                // the registered name ("kinect2", "v4l2", ...)
+  std::string kind;                   // e.g. "Kinect v2", "V4L2 depth node"
+  std::string id;                     // how to choose it: serial, /dev path, folder
+  std::string firmware;               // empty if not known
+  std::vector<std::string> modes;     // e.g. "depth 512x424@30", "colour 1920x1080@30 MJPEG"
+  std::string problem;                // set: seen but not usable (permissions, busy, ...)
+};
+
+using CameraProbe = std::function<std::vector<CameraInfo>()>;
+
+// Throws std::logic_error for an empty name or a second probe for it.
+// Runs on: any thread (start-up).
+void registerCameraProbe(const std::string& name, CameraProbe probe);
+
+// Every registered probe's findings, by backend name.
+// Runs on: any thread.
+std::vector<CameraInfo> probeCameras();
+
 // Registered names, sorted.
 // Runs on: any thread.
 std::vector<std::string> cameraBackends();
