@@ -7,6 +7,9 @@ add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
 target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
   lenslet_hal lenslet_hal_backends lenslet_sim_world lenslet_sim_hal
   GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
+if(TARGET lenslet_sim_kinect2_usb)
+  target_link_libraries(lenslet_unit_tests PRIVATE lenslet_sim_kinect2_usb)
+endif()
 # Tests find the shared data and our camera files through these.
 target_compile_definitions(lenslet_unit_tests PRIVATE
   LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -97,6 +97,15 @@ class ButtonInput {
   // Runs on: event loop.
   const ButtonStats& stats() const { return stats_; }
 
+  // Lights the indicator (LED) of preset `index` (0-based) and darkens the
+  // others; nullopt darkens all. A backend without indicators ignores it.
+  // Device errors are returned, never thrown.
+  // Runs on: event loop.
+  virtual Status showActivePreset(std::optional<size_t> index) {
+    (void)index;
+    return Ok();
+  }
+
  protected:
   // `names`: the buttons, in RawEdge::button order. Throws
   // std::invalid_argument for a bad debounce config, std::runtime_error if

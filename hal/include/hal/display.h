@@ -56,6 +56,13 @@ struct FlipEvent {
   std::optional<Error> error;  // set: this frame's commit failed and it was never shown
 };
 
+// Whether the panel is attached, as checkLink() finds it.
+enum class DisplayLink {
+  Connected,     // attached and showing our mode
+  Disconnected,  // unplugged (or powered off); presents fail until it returns
+  Restored,      // came back since the last check, and the mode is set again
+};
+
 struct DisplayStats {
   uint64_t presented = 0;  // present() calls that were accepted
   uint64_t flips = 0;      // completed flips
@@ -105,6 +112,13 @@ class Display {
 
   // Runs on: event loop.
   const DisplayStats& stats() const { return stats_; }
+
+  // Re-reads whether the panel is attached; a backend that can lose its
+  // panel (KMS: a connector that hot-unplugs) sets the current mode again
+  // when it returns and says Restored once. The service calls it about once
+  // a second and after a failed present(). Default: always Connected.
+  // Runs on: event loop.
+  virtual DisplayLink checkLink() { return DisplayLink::Connected; }
 
  protected:
   Display() = default;
