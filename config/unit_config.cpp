@@ -241,6 +241,57 @@ class TableReader {
     }
   }
 
+  void boolean(std::string_view key, bool& out) {
+    const toml::node* node = take(key);
+    if (!node) {
+      return;
+    }
+    const auto* v = node->as_boolean();
+    if (!v) {
+      return failType(key, *node, "true or false");
+    }
+    out = v->get();
+  }
+
+  // Consumes every sub-table not read so far and returns their names: the
+  // backends' own tables ([camera.kinect2], ...), which their factories
+  // read strictly once the backend is chosen.
+  std::vector<std::string> otherTables() {
+    std::vector<std::string> names;
+    if (!table_ || config_->failed()) {
+      return names;
+    }
+    for (const auto& [k, node] : *table_) {
+      if (consumed_.count(k.str()) == 0 && node.is_table()) {
+        names.push_back(std::string(k.str()));
+        take(k.str());
+      }
+    }
+    return names;
+  }
+
+  // A table of string values (button = action), in file order.
+  std::vector<std::pair<std::string, std::pair<std::string, Line>>> stringTable(
+      std::string_view key) {
+    std::vector<std::pair<std::string, std::pair<std::string, Line>>> out;
+    TableReader sub = table(key);
+    if (!sub.table_ || config_->failed()) {
+      return out;
+    }
+    for (const auto& [k, node] : *sub.table_) {
+      sub.consumed_.emplace(k.str());
+      const auto* v = node.as_string();
+      if (!v) {
+        sub.failType(k.str(), node, "a string");
+        return {};
+      }
+      out.push_back({std::string(k.str()), {v->get(), k.source().begin.line}});
+    }
+    std::stable_sort(out.begin(), out.end(),
+                     [](const auto& a, const auto& b) { return a.second.second < b.second.second; });
+    return out;
+  }
+
   // A sub-table; a reader over nothing when absent or after a type error.
   TableReader table(std::string_view key) {
     const toml::node* node = take(key);
@@ -542,6 +593,105 @@ void readPresets(TableReader& t, UnitConfig& c) {
   c.start_preset = start - 1;
 }
 
+void readBackendChoice(TableReader& t, BackendChoice& choice) {
+  t.text("backend", choice.backend);
+  choice.tables = t.otherTables();
+}
+
+void readCamera(TableReader& t, UnitConfig& c) {
+  ServiceSpec& s = c.service;
+  t.integer("retry_initial_ms", 10, 60000, "ms", s.camera_retry_initial_ms);
+  t.integer("retry_max_ms", 10, 600000, "ms", s.camera_retry_max_ms);
+  if (s.camera_retry_max_ms < s.camera_retry_initial_ms) {
+    t.fail(t.lineOf("retry_max_ms"), t.dotted("retry_max_ms") + " must be at least " +
+                                         t.dotted("retry_initial_ms") + " (" +
+                                         std::to_string(s.camera_retry_initial_ms) + " ms)");
+  }
+  readBackendChoice(t, s.camera);
+}
+
+void readDisplay(TableReader& t, UnitConfig& c) {
+  ServiceSpec& s = c.service;
+  t.boolean("mirror", s.mirror);
+  t.boolean("status_panel", s.status_panel);
+  readBackendChoice(t, s.display);
+}
+
+void readButtons(TableReader& t, UnitConfig& c) {
+  readBackendChoice(t, c.service.buttons);
+}
+
+// "preset N" (1-based), "next", "previous", "method", "freeze".
+std::optional<UnitAction> parseAction(std::string_view text) {
+  if (text == "next") {
+    return UnitAction{UnitActionKind::NextPreset, 0};
+  }
+  if (text == "previous") {
+    return UnitAction{UnitActionKind::PreviousPreset, 0};
+  }
+  if (text == "method") {
+    return UnitAction{UnitActionKind::ToggleMethod, 0};
+  }
+  if (text == "freeze") {
+    return UnitAction{UnitActionKind::Freeze, 0};
+  }
+  constexpr std::string_view kPreset = "preset ";
+  if (text.substr(0, kPreset.size()) == kPreset) {
+    const std::string_view digits = text.substr(kPreset.size());
+    int n = 0;
+    const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), n);
+    if (ec == std::errc() && end == digits.data() + digits.size() && n >= 1) {
+      return UnitAction{UnitActionKind::SelectPreset, n - 1};
+    }
+  }
+  return std::nullopt;
+}
+
+void readActionTable(TableReader& t, std::string_view key, const UnitConfig& c,
+                     std::vector<ButtonBinding>& out) {
+  if (!t.has(key)) {
+    return;
+  }
+  out.clear();
+  for (const auto& [button, value] : t.stringTable(key)) {
+    const auto& [text, line] = value;
+    const std::string where = t.dotted(key) + "." + button;
+    const auto action = parseAction(text);
+    if (!action) {
+      t.fail(line, where + " = \"" + text +
+                       "\" is not an action; one of \"preset N\" (N = 1 .. number of presets), "
+                       "\"next\", \"previous\", \"method\", \"freeze\"");
+      return;
+    }
+    if (action->kind == UnitActionKind::SelectPreset &&
+        action->preset >= static_cast<int>(c.presets.size())) {
+      t.fail(line, where + " = \"" + text + "\": there are only " +
+                       std::to_string(c.presets.size()) + " presets");
+      return;
+    }
+    out.push_back({button, *action});
+  }
+}
+
+void readActions(TableReader& t, UnitConfig& c) {
+  // The default bindings name presets 1 .. 3; a shorter preset list drops
+  // the ones it lacks rather than refusing a file that never mentioned them.
+  for (auto* list : {&c.service.on_press, &c.service.on_long_press}) {
+    std::erase_if(*list, [&](const ButtonBinding& b) {
+      return b.action.kind == UnitActionKind::SelectPreset &&
+             b.action.preset >= static_cast<int>(c.presets.size());
+    });
+  }
+  readActionTable(t, "press", c, c.service.on_press);
+  readActionTable(t, "long_press", c, c.service.on_long_press);
+}
+
+void readService(TableReader& t, UnitConfig& c) {
+  ServiceSpec& s = c.service;
+  t.integer("watchdog_frame_age_ms", 100, 600000, "ms", s.watchdog_frame_age_ms);
+  t.integer("status_interval_ms", 100, 60000, "ms", s.status_interval_ms);
+}
+
 struct Section {
   std::string_view name;
   void (*read)(TableReader&, UnitConfig&);
@@ -556,6 +706,11 @@ constexpr std::array kSections{
     Section{"model", readModel},
     Section{"render", readRender},
     Section{"presets", readPresets},
+    Section{"camera", readCamera},
+    Section{"display", readDisplay},
+    Section{"buttons", readButtons},
+    Section{"actions", readActions},
+    Section{"service", readService},
 };
 
 // Width in panel pixels of the EIA along one axis (optics.md, "Lens array
@@ -626,6 +781,8 @@ Result<UnitConfig> readConfig(const toml::table& root, const std::string& source
   if (reader.failed()) {
     return reader.error();
   }
+  config.document = std::make_shared<const toml::table>(root);
+  config.source = source_name;
   return config;
 }
 

@@ -4,9 +4,12 @@
 // with the file, line, key and allowed range.
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include <toml++/toml.h>
 
 #include "pipeline/core/result.h"
 #include "pipeline/mesh/mesh_spec.h"
@@ -21,6 +24,46 @@ struct DepthPreset {
   double depth_mm = 43.0;  // z_c: where the subject's central plane is placed
 };
 
+// Which backend serves a device, by its registered name, and which backend
+// tables ([camera.<name>]) the file gives; the chosen backend's factory
+// reads its own table strictly (hal/backend_registry.h).
+struct BackendChoice {
+  std::string backend;
+  std::vector<std::string> tables;
+};
+
+enum class UnitActionKind { SelectPreset, NextPreset, PreviousPreset, ToggleMethod, Freeze };
+
+struct UnitAction {
+  UnitActionKind kind = UnitActionKind::NextPreset;
+  int preset = 0;  // SelectPreset: 0-based index into UnitConfig::presets
+};
+
+struct ButtonBinding {
+  std::string button;  // a name the button backend knows
+  UnitAction action;
+};
+
+// What the service (firmware/) needs beyond the optics: devices, buttons,
+// health.
+struct ServiceSpec {
+  BackendChoice camera{"kinect2", {}};
+  BackendChoice display{"kms", {}};
+  BackendChoice buttons{"gpiod", {}};
+  int camera_retry_initial_ms = 500;  // backoff after a failed (re)open, doubling
+  int camera_retry_max_ms = 10000;
+  bool mirror = false;        // show the subject as in a mirror (visitors see themselves)
+  bool status_panel = true;   // draw the status panel beside the lens array
+  std::vector<ButtonBinding> on_press{
+      {"preset1", {UnitActionKind::SelectPreset, 0}}, {"preset2", {UnitActionKind::SelectPreset, 1}},
+      {"preset3", {UnitActionKind::SelectPreset, 2}}, {"next", {UnitActionKind::NextPreset, 0}},
+      {"mode", {UnitActionKind::ToggleMethod, 0}}};
+  std::vector<ButtonBinding> on_long_press{{"next", {UnitActionKind::PreviousPreset, 0}},
+                                           {"mode", {UnitActionKind::Freeze, 0}}};
+  int watchdog_frame_age_ms = 2000;  // no watchdog ping once the newest frame is older
+  int status_interval_ms = 1000;     // status panel and STATUS= refresh
+};
+
 struct UnitConfig {
   DisplaySpec display;
   MappingSpec mapping;
@@ -29,6 +72,12 @@ struct UnitConfig {
   RenderSpec render;
   std::vector<DepthPreset> presets{{"near", 32.0}, {"middle", 43.0}, {"far", 53.0}};
   int start_preset = 1;  // 0-based index into presets (the file uses 1-based)
+  ServiceSpec service;
+
+  // The parsed file, for the backends' own tables, and its name; null and
+  // empty for the built-in defaults.
+  std::shared_ptr<const toml::table> document;
+  std::string source;
 };
 
 // The paper's Table 1 set-up, identical to config/lenslet.toml.

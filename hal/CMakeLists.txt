@@ -37,3 +37,8 @@ lenslet_hal_backend(kinect2 PkgConfig::LIBUSB PkgConfig::LIBTURBOJPEG opencv_img
 lenslet_hal_backend(kinect1 PkgConfig::LIBFREENECT)
 lenslet_hal_backend(v4l2 opencv_imgcodecs)
 lenslet_hal_backend(replay opencv_imgcodecs)
+
+# registerHardwareBackends(): every family above, for the programs.
+add_library(lenslet_hal_hardware STATIC ${CMAKE_CURRENT_SOURCE_DIR}/hardware_backends.cpp)
+target_link_libraries(lenslet_hal_hardware PUBLIC lenslet_hal lenslet_hal_backends
+  PRIVATE lenslet_warnings lenslet_options)

@@ -1,0 +1,16 @@
+# lensletd: the service (main.cpp) over a library of its parts, which the
+# tests drive directly on the simulated HAL.
+pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
+
+file(GLOB LENSLET_FIRMWARE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM LENSLET_FIRMWARE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(lenslet_firmware STATIC ${LENSLET_FIRMWARE_SOURCES})
+target_include_directories(lenslet_firmware PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lenslet_firmware PUBLIC lenslet_config lenslet_hal lenslet_pipeline fmt::fmt
+  PRIVATE PkgConfig::LIBSYSTEMD PkgConfig::FREETYPE opencv_imgcodecs lenslet_warnings lenslet_options)
+
+add_executable(lensletd main.cpp)
+target_link_libraries(lensletd PRIVATE lenslet_firmware lenslet_hal_hardware lenslet_sim_hal
+  CLI11::CLI11 lenslet_warnings lenslet_options)
+install(TARGETS lensletd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
