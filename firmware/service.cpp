@@ -438,41 +438,31 @@ void Service::onFlips() {
     if (record == in_flight_.end()) {
       continue;
     }
-    if (!record->second.new_eia) {
-      if (on_presented) {
-        PresentedFrame frame;
-        frame.new_eia = false;
-        frame.number = presented_;
-        frame.timestamp_ns = flip->timestamp_ns;
-        frame.panel = &record->second.panel;
-        frame.eia_rect = eia_rect_;
-        frame.preset_name = record->second.preset_name;
-        frame.depth_mm = record->second.depth_mm;
-        frame.method = record->second.method;
-        frame.status = record->second.status;
-        on_presented(frame);
-      }
-      in_flight_.erase(in_flight_.begin(), std::next(record));
-      continue;
+    const PanelRecord& shown = record->second;
+    if (shown.new_eia) {
+      ++presented_;
     }
-    ++presented_;
-    {
-      PresentedFrame frame;
-      frame.number = presented_;
-      frame.timestamp_ns = flip->timestamp_ns;
-      frame.panel = &record->second.panel;
-      frame.eia_rect = eia_rect_;
-      frame.preset_name = record->second.preset_name;
-      frame.depth_mm = record->second.depth_mm;
-      frame.method = record->second.method;
-      frame.status = record->second.status;
-      if (options_.dump_every > 0 && presented_ % static_cast<uint64_t>(options_.dump_every) == 0) {
-        dumpFrame(frame);
-      }
-      if (on_presented) {
-        on_presented(frame);
-      }
-      in_flight_.erase(in_flight_.begin(), std::next(record));
+    PresentedFrame frame;
+    frame.new_eia = shown.new_eia;
+    frame.number = presented_;
+    frame.timestamp_ns = flip->timestamp_ns;
+    frame.panel = &shown.panel;
+    frame.eia_rect = eia_rect_;
+    frame.preset_name = shown.preset_name;
+    frame.depth_mm = shown.depth_mm;
+    frame.method = shown.method;
+    frame.status = shown.status;
+    if (shown.new_eia && options_.dump_every > 0 &&
+        presented_ % static_cast<uint64_t>(options_.dump_every) == 0) {
+      dumpFrame(frame);
+    }
+    if (on_presented) {
+      on_presented(frame);
+    }
+    const bool new_eia = shown.new_eia;
+    in_flight_.erase(in_flight_.begin(), std::next(record));  // `shown` is gone from here on
+    if (!new_eia) {
+      continue;
     }
     if (options_.max_frames && presented_ >= *options_.max_frames) {
       logInfo("presented {} frames, as asked", presented_);
