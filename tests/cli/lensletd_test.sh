@@ -1,0 +1,137 @@
+#!/bin/sh
+# End-to-end tests of the `lensletd` service on the simulated HAL (run by
+# CTest as lensletd_cli): the scripted run and its dumps, exit codes,
+# SIGTERM while rendering, SIGHUP with a broken and then a good file.
+#
+#   sh lensletd_test.sh <lensletd binary> <repo root>
+#
+# Prints `ok - <what>` or `not ok - <what>` per check, then
+# `N passed, M failed` as the last line; exits 1 if any check failed.
+set -u
+
+if [ $# -ne 2 ]; then
+  echo "usage: $0 <lensletd binary> <repo root>" >&2
+  exit 2
+fi
+LENSLETD=$1
+ROOT=$2
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/lensletd_cli.XXXXXX") || exit 1
+PID=
+trap '[ -n "$PID" ] && kill -9 "$PID" 2>/dev/null; rm -rf "$TMP"' EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+passed=0
+failed=0
+check() {  # check <what> <command...>
+  what=$1
+  shift
+  if "$@"; then
+    passed=$((passed + 1))
+    echo "ok - $what"
+  else
+    failed=$((failed + 1))
+    echo "not ok - $what"
+  fi
+}
+
+# A small, quick unit: 10 x 10 lenses on a 1600 x 900 panel, the plane scene.
+cat > "$TMP/unit.toml" <<'TOML'
+[lens_array]
+count_x = 10
+count_y = 10
+[panel]
+width_px = 1600
+height_px = 900
+[camera.sim]
+generator = "plane"
+fps = 30.0
+TOML
+
+# "W x H" of a PNG, from its IHDR chunk (bytes 16..23, big-endian).
+png_size() {
+  od -An -tu1 -j16 -N8 "$1" | awk '{ printf "%d x %d", $3 * 256 + $4, $7 * 256 + $8 }'
+}
+
+# Waits up to $2 seconds for the log $1 to contain $3.
+wait_for() {
+  n=0
+  while [ $n -lt $(($2 * 10)) ]; do
+    grep -q "$3" "$1" 2>/dev/null && return 0
+    sleep 0.1
+    n=$((n + 1))
+  done
+  echo "# '$3' not in $1 after $2 s:" && sed 's/^/#   /' "$1" | tail -20
+  return 1
+}
+
+# --- a scripted run with dumps ------------------------------------------------
+printf '100 press preset1\n150 release preset1\n' > "$TMP/buttons.txt"
+"$LENSLETD" --sim --config "$TMP/unit.toml" --frames 6 --buttons "$TMP/buttons.txt" \
+  --dump "$TMP/dump" --dump-every 2 > "$TMP/run.log" 2>&1
+code=$?
+check "scripted --sim run exits 0 (got $code)" [ "$code" -eq 0 ]
+check "every 2nd of 6 frames dumped, panel and EIA" \
+  [ "$(ls "$TMP/dump" | tr '\n' ' ')" = "eia-000002.png eia-000004.png eia-000006.png panel-000002.png panel-000004.png panel-000006.png " ]
+check "the panel dump is the whole panel (1600 x 900)" \
+  [ "$(png_size "$TMP/dump/panel-000006.png")" = "1600 x 900" ]
+check "the EIA dump is the lens-array region (280 x 280)" \
+  [ "$(png_size "$TMP/dump/eia-000006.png")" = "280 x 280" ]
+check "log lines carry syslog level prefixes" sh -c "grep -q '^<6>ready' '$TMP/run.log'"
+check "the button press is logged with the preset it selected" \
+  sh -c "grep -q 'button preset1 press: preset near (32 mm)' '$TMP/run.log'"
+
+# --- exit codes ---------------------------------------------------------------
+printf '[lens_array]\ncount_x = "ten"\n' > "$TMP/bad.toml"
+"$LENSLETD" --sim --config "$TMP/bad.toml" --frames 1 > "$TMP/bad.log" 2>&1
+code=$?
+check "a bad configuration exits 78 (got $code)" [ "$code" -eq 78 ]
+check "... naming file, line and key" \
+  sh -c "grep -q 'bad.toml:2: lens_array.count_x must be an integer' '$TMP/bad.log'"
+printf '[camera]\nbackend = "nonesuch"\n' > "$TMP/nobackend.toml"
+"$LENSLETD" --config "$TMP/nobackend.toml" > "$TMP/nobackend.log" 2>&1
+code=$?
+check "an unknown backend is a configuration error, 78 (got $code)" [ "$code" -eq 78 ]
+"$LENSLETD" --frames 0 > /dev/null 2>&1
+code=$?
+check "bad usage exits 2 (got $code)" [ "$code" -eq 2 ]
+
+# --- SIGTERM while rendering -----------------------------------------------------
+"$LENSLETD" --sim --config "$TMP/unit.toml" > "$TMP/term.log" 2>&1 &
+PID=$!
+check "unlimited run gets ready" wait_for "$TMP/term.log" 60 "ready"
+sleep 1
+kill -TERM "$PID"
+wait "$PID"
+code=$?
+PID=
+check "SIGTERM exits 0 (got $code)" [ "$code" -eq 0 ]
+check "... after stopping cleanly" sh -c "grep -q 'SIGTERM: shutting down' '$TMP/term.log' && grep -q 'stopping after' '$TMP/term.log'"
+
+# --- SIGHUP ---------------------------------------------------------------------
+cp "$TMP/unit.toml" "$TMP/live.toml"
+"$LENSLETD" --sim --config "$TMP/live.toml" > "$TMP/hup.log" 2>&1 &
+PID=$!
+check "reload run gets ready" wait_for "$TMP/hup.log" 60 "ready"
+printf '[presets]\nstart = 9\n' >> "$TMP/live.toml"
+kill -HUP "$PID"
+check "SIGHUP with a broken file is refused, naming the problem" \
+  wait_for "$TMP/hup.log" 30 "new configuration refused, the running one is kept: .*live.toml:.*presets.start"
+check "... and the service keeps running" kill -0 "$PID"
+cp "$TMP/unit.toml" "$TMP/live.toml"
+cat >> "$TMP/live.toml" <<'TOML'
+[[presets.plane]]
+name = "close"
+depth_mm = 30.0
+TOML
+kill -HUP "$PID"
+check "SIGHUP with a good file applies it" \
+  wait_for "$TMP/hup.log" 30 "configuration reloaded from .*live.toml; preset close (30 mm)"
+kill -TERM "$PID"
+wait "$PID"
+code=$?
+PID=
+check "then SIGTERM still exits 0 (got $code)" [ "$code" -eq 0 ]
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
