@@ -56,10 +56,15 @@ add_subdirectory(hal)
 add_subdirectory(sim)
 add_subdirectory(firmware)
 add_subdirectory(tools/lenslet)
+add_subdirectory(systemd)
 
 if(LENSLET_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
 
-install(FILES config/lenslet.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/lenslet)
+# The default configuration, and the camera files it and the simulator use.
+install(FILES config/lenslet.toml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lenslet)
+install(DIRECTORY config/cameras DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
+install(DIRECTORY sim/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

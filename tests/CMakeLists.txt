@@ -30,3 +30,8 @@ set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
 add_test(NAME lensletd_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lensletd_test.sh
   $<TARGET_FILE:lensletd> ${PROJECT_SOURCE_DIR})
 set_tests_properties(lensletd_cli PROPERTIES TIMEOUT 300)
+
+# The systemd unit as systemd reads it.
+add_test(NAME systemd_unit COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/systemd_unit_test.sh
+  ${PROJECT_BINARY_DIR}/systemd/lenslet.service $<TARGET_FILE:lensletd>)
+set_tests_properties(systemd_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
