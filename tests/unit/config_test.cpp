@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -66,6 +67,35 @@ void expectSameConfig(const UnitConfig& a, const UnitConfig& b) {
     EXPECT_EQ(a.presets[i].depth_mm, b.presets[i].depth_mm) << "preset " << i;
   }
   EXPECT_EQ(a.start_preset, b.start_preset);
+
+  const ServiceSpec& sa = a.service;
+  const ServiceSpec& sb = b.service;
+  EXPECT_EQ(sa.camera.backend, sb.camera.backend);
+  EXPECT_EQ(sa.display.backend, sb.display.backend);
+  EXPECT_EQ(sa.buttons.backend, sb.buttons.backend);
+  EXPECT_EQ(sa.camera_retry_initial_ms, sb.camera_retry_initial_ms);
+  EXPECT_EQ(sa.camera_retry_max_ms, sb.camera_retry_max_ms);
+  EXPECT_EQ(sa.mirror, sb.mirror);
+  EXPECT_EQ(sa.status_panel, sb.status_panel);
+  EXPECT_EQ(sa.watchdog_frame_age_ms, sb.watchdog_frame_age_ms);
+  EXPECT_EQ(sa.status_interval_ms, sb.status_interval_ms);
+  // One binding per button; their order carries no meaning.
+  const auto byButton = [](std::vector<ButtonBinding> list) {
+    std::sort(list.begin(), list.end(),
+              [](const ButtonBinding& x, const ButtonBinding& y) { return x.button < y.button; });
+    return list;
+  };
+  for (const auto& [pa, pb] : {std::pair{&sa.on_press, &sb.on_press},
+                               std::pair{&sa.on_long_press, &sb.on_long_press}}) {
+    const auto la = byButton(*pa);
+    const auto lb = byButton(*pb);
+    ASSERT_EQ(la.size(), lb.size());
+    for (size_t i = 0; i < la.size(); ++i) {
+      EXPECT_EQ(la[i].button, lb[i].button);
+      EXPECT_EQ(la[i].action.kind, lb[i].action.kind);
+      EXPECT_EQ(la[i].action.preset, lb[i].action.preset);
+    }
+  }
 }
 
 TEST(UnitConfig, DefaultsAreThePapersSetup) {
@@ -412,6 +442,89 @@ TEST(UnitConfig, LoadedFileErrorsNameThePath) {
   EXPECT_NE(r.error().message.find(path.string() + ":3: lens_array.pitch_mm = 500"),
             std::string::npos)
       << r.error().message;
+}
+
+}  // namespace
+}  // namespace lenslet
+
+namespace lenslet {
+namespace {
+
+TEST(UnitConfig, ServiceSectionsAreRead) {
+  const Result<UnitConfig> r = parse(R"(
+[camera]
+backend = "v4l2"
+retry_initial_ms = 250
+retry_max_ms = 4000
+[camera.v4l2]
+depth_device = "/dev/video0"
+[camera.sim]
+fps = 10
+[display]
+backend = "sim"
+mirror = true
+status_panel = false
+[buttons]
+backend = "gpiod"
+[actions]
+press = { a = "preset 3", b = "previous" }
+long_press = { b = "freeze", c = "method" }
+[service]
+watchdog_frame_age_ms = 5000
+status_interval_ms = 500
+)");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  const ServiceSpec& s = r->service;
+  EXPECT_EQ(s.camera.backend, "v4l2");
+  EXPECT_EQ(s.camera.tables, (std::vector<std::string>{"sim", "v4l2"}));
+  EXPECT_EQ(s.camera_retry_initial_ms, 250);
+  EXPECT_EQ(s.camera_retry_max_ms, 4000);
+  EXPECT_EQ(s.display.backend, "sim");
+  EXPECT_TRUE(s.mirror);
+  EXPECT_FALSE(s.status_panel);
+  EXPECT_EQ(s.buttons.backend, "gpiod");
+  ASSERT_EQ(s.on_press.size(), 2u);
+  EXPECT_EQ(s.on_press[0].button, "a");
+  EXPECT_EQ(s.on_press[0].action.kind, UnitActionKind::SelectPreset);
+  EXPECT_EQ(s.on_press[0].action.preset, 2);
+  EXPECT_EQ(s.on_press[1].action.kind, UnitActionKind::PreviousPreset);
+  ASSERT_EQ(s.on_long_press.size(), 2u);
+  EXPECT_EQ(s.on_long_press[0].action.kind, UnitActionKind::Freeze);
+  EXPECT_EQ(s.on_long_press[1].action.kind, UnitActionKind::ToggleMethod);
+  EXPECT_EQ(s.watchdog_frame_age_ms, 5000);
+  EXPECT_EQ(s.status_interval_ms, 500);
+  // The backends' own tables reach them through the parsed document.
+  ASSERT_NE(r->document, nullptr);
+  EXPECT_EQ(r->document->at_path("camera.v4l2.depth_device").value_or(std::string()),
+            "/dev/video0");
+}
+
+TEST(UnitConfig, BadActionsAreRefused) {
+  expectError("[actions]\npress = { a = \"jump\" }\n",
+              {"test.toml:2:", "actions.press.a = \"jump\" is not an action", "\"preset N\""});
+  expectError("[actions]\npress = { a = \"preset 4\" }\n",
+              {"test.toml:2:", "actions.press.a", "only 3 presets"});
+  expectError("[actions]\npress = { a = \"preset 0\" }\n", {"is not an action"});
+  expectError("[actions]\npress = { a = 3 }\n", {"actions.press.a must be a string"});
+  expectError("[actions]\ntwist = { a = \"next\" }\n", {"unknown table 'actions.twist'"});
+}
+
+TEST(UnitConfig, DefaultPresetButtonsFollowAShorterPresetList) {
+  const Result<UnitConfig> r = parse("[[presets.plane]]\nname = \"only\"\ndepth_mm = 40\n");
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  for (const ButtonBinding& b : r->service.on_press) {
+    EXPECT_NE(b.action.kind == UnitActionKind::SelectPreset && b.action.preset > 0, true)
+        << b.button;
+  }
+}
+
+TEST(UnitConfig, BadServiceValuesAreRefused) {
+  expectError("[camera]\nretry_initial_ms = 5000\nretry_max_ms = 1000\n",
+              {"test.toml:3:", "camera.retry_max_ms must be at least camera.retry_initial_ms"});
+  expectError("[display]\nmirror = \"yes\"\n", {"display.mirror must be true or false"});
+  expectError("[camera]\nbackend = \"\"\n", {"camera.backend must not be empty"});
+  expectError("[service]\nwatchdog_frame_age_ms = 10\n", {"service.watchdog_frame_age_ms"});
+  expectError("[camera]\nbackend = 3\n", {"camera.backend must be a non-empty string"});
 }
 
 }  // namespace
