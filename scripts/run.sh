@@ -1,31 +1,21 @@
 #!/bin/sh
-# The main job: installs what is missing, builds, then renders the EIA of a
-# real Kinect v2 frame (polygon model and the point-cloud baseline) with the
-# default configuration and reconstructs it by CIIR at each depth preset.
+# The main job: installs what is missing, builds, then runs the kiosk
+# service lensletd on its simulated hardware (simulated Kinect v2, panel
+# and buttons, in simulated time) for 30 frames while a scripted visitor
+# presses the preset buttons, and writes what the panel showed.
 # Usage: scripts/run.sh [OUTPUT_DIR]   (default: out/)
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:-"$root/out"}
 "$root/scripts/setup-debian.sh"
 "$root/scripts/build.sh"
-lenslet=${LENSLET_BUILD_DIR:-"$root/build"}/tools/lenslet/lenslet
-frame="$root/../shared/data/rgbd/kinect2-overhead"
-mkdir -p "$out"
+build=${LENSLET_BUILD_DIR:-"$root/build"}
+rm -rf "$out/lensletd"
+mkdir -p "$out/lensletd"
 
-for method in polygon points; do
-  mesh_option=""
-  [ "$method" = polygon ] && mesh_option="--mesh-out $out/model.ply"
-  # shellcheck disable=SC2086
-  "$lenslet" render --config "$root/config/lenslet.toml" \
-    --camera "$root/config/cameras/kinect2-overhead.toml" \
-    --depth "$frame/depth_0_mm.png" --color "$frame/color_0.png" \
-    --method "$method" --preset 43 \
-    --out "$out/eia-$method.png" --panel-out "$out/panel-$method.png" $mesh_option
-  for z in 32 43 53; do
-    "$lenslet" ciir --config "$root/config/lenslet.toml" --eia "$out/eia-$method.png" --z "$z" \
-      --out "$out/ciir-$method-${z}mm.png"
-  done
-done
-printf 'point cloud against polygon, CIIR at 43 mm: '
-"$lenslet" psnr "$out/ciir-points-43mm.png" "$out/ciir-polygon-43mm.png"
-echo "Lenslet wrote its EIAs, panel images, CIIR reconstructions and model.ply to $out"
+"$build/firmware/lensletd" --sim --config "$root/config/lenslet.toml" \
+  --scene basic --frames 30 --buttons "$root/sim/buttons/demo.txt" \
+  --dump "$out/lensletd" --dump-every 6
+
+echo "lensletd showed 30 frames; every 6th is in $out/lensletd:"
+echo "  panel-NNNNNN.png (the whole 3840x2160 panel) and eia-NNNNNN.png (the lens-array region)"
