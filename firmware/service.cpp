@@ -592,7 +592,7 @@ void Service::onStatusTimer() {
     status_timer_->arm(clock_.nowNs() + int64_t{config_.service.status_interval_ms} * hal::kNsPerMs);
   }
   const int64_t now = clock_.nowNs();
-  if (last_status_ns_ > 0 && now > last_status_ns_) {
+  if (last_status_ns_ >= 0 && now > last_status_ns_) {
     fps_ = static_cast<double>(presented_ - flips_at_last_status_) * hal::kNsPerSecond /
            static_cast<double>(now - last_status_ns_);
   }

@@ -199,7 +199,7 @@ class Service {
   std::string buttons_fault_;
   double fps_ = 0;
   uint64_t flips_at_last_status_ = 0;
-  int64_t last_status_ns_ = 0;
+  int64_t last_status_ns_ = -1;  // -1: no status refresh yet
   int64_t last_counters_log_ns_ = 0;
   std::string last_counters_;
   StatusLines status_;

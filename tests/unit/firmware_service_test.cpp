@@ -273,6 +273,17 @@ TEST(FirmwareService, LongPressFiresOnlyTheLongAction) {
   const ServiceRun run = runService(planeConfig("", "300 press next\n1800 release next\n"), 25);
   ASSERT_EQ(run.exit_code, kExitOk);
   EXPECT_EQ(run.final_preset, 0);
+  // Once a second the panel and STATUS= report the frame rate: the 10 Hz
+  // camera's frames between 1 s and 2 s, shown from 2 s on.
+  bool rate_shown = false;
+  for (const Shown& f : run.frames) {
+    if (f.info.timestamp_ns > 2000 * hal::kNsPerMs &&
+        statusHas(f.info.status, "Frame rate: 10.0 fps")) {
+      rate_shown = true;
+    }
+  }
+  EXPECT_TRUE(rate_shown);
+  EXPECT_FALSE(run.notifier->times("10.0 fps, camera streaming").empty());
 }
 
 TEST(FirmwareService, StalledCameraStopsTheWatchdogAndShowsOnThePanel) {
