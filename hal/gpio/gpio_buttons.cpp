@@ -109,10 +109,13 @@ Status GpioButtons::requestButton(size_t index) {
     without_bias.bias = Bias::AsIs;
     line = lines_->requestInput(spec.line, without_bias, options_.consumer, &fault);
     if (line) {
+      const std::string advice =
+          spec.input.bias == Bias::Disable
+              ? "using the line as it is"
+              : std::string("using the line without bias (fit an external ") +
+                    toString(spec.input.bias) + " resistor)";
       warn("button " + inQuotes(spec.button) + " on " + (*line)->where() +
-           ": the chip refuses bias " + toString(spec.input.bias) +
-           "; using the line without bias (fit an external " + toString(spec.input.bias) +
-           " resistor)");
+           ": the chip refuses bias " + toString(spec.input.bias) + "; " + advice);
     }
   }
   if (!line) {

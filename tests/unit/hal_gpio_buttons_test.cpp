@@ -259,8 +259,9 @@ TEST_F(HalGpioButtons, BiasRefusedFallsBackWithAWarningAndStillWorks) {
                                                            "input gpiochip2:1 as-is active-low"}));
   EXPECT_EQ(lines->inputConfig("gpiochip2", 1), (InputConfig{true, Bias::AsIs}));
   ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_NE(warnings[0].find("button 'next' on gpiochip2:1"), std::string::npos) << warnings[0];
-  EXPECT_NE(warnings[0].find("refuses bias pull-up"), std::string::npos) << warnings[0];
+  EXPECT_EQ(warnings[0],
+            "button 'next' on gpiochip2:1: the chip refuses bias pull-up; using the line without "
+            "bias (fit an external pull-up resistor)");
   EXPECT_EQ(run(buttons, {press(100'000, "gpiochip2", 1), release(200'000, "gpiochip2", 1)}, 300),
             (std::vector<std::string>{"next press @100", "next release @200"}));
 }
