@@ -2,12 +2,15 @@
 
 #include <mutex>
 
+#include "hal/gpio/gpio_backend.h"
+
 namespace lenslet::hal {
 
 void registerHardwareBackends() {
   static std::once_flag once;
   std::call_once(once, [] {
     // Each family registers its factories (and camera probes) here.
+    gpio::registerGpiodBackend();
   });
 }
 
