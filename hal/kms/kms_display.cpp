@@ -476,12 +476,13 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
   if (info == nullptr) {
     return Error{where() + ": no mode " + mode.name + "; offered: " + modeList(modes())};
   }
-  const DrmModeInfo timing = *info;  // connector_ may be re-read below
+  const DrmModeInfo timing = *info;
   if (Status status = makeBuffers(timing.hdisplay, timing.vdisplay); !status) {
     return Error{where() + ": " + status.error().message};
   }
   std::memset(buffers_[0].map, 0, buffers_[0].dumb.size);  // black; a write, never a read
   front_ = 0;
+  modeset_tried_ = true;
   if (atomic_) {
     Result<uint32_t> blob = device_->createModeBlob(timing);
     if (!blob) {
@@ -656,7 +657,7 @@ DisplayLink KmsDisplay::checkLink() {
 
 KmsDisplay::~KmsDisplay() {
   waitForFlip(kFlipWaitMs);
-  if (saved_crtc_) {
+  if (saved_crtc_ && modeset_tried_) {
     const DrmCrtcInfo& s = *saved_crtc_;
     Status status = s.mode ? device_->setCrtc(s.id, s.fb_id, s.x, s.y, {connector_.id}, s.mode)
                            : device_->setCrtc(s.id, 0, 0, 0, {}, std::nullopt);

@@ -148,6 +148,7 @@ class KmsDisplay final : public Display {
   bool atomic_ = false;
   AtomicIds ids_;
   std::optional<DrmCrtcInfo> saved_crtc_;
+  bool modeset_tried_ = false;  // the CRTC may no longer show the console
   uint32_t mode_blob_ = 0;
 
   std::vector<Buffer> buffers_;

@@ -108,6 +108,11 @@ bool FakeDrmDevice::completeFlip(int64_t timestamp_ns) {
   return true;
 }
 
+void FakeDrmDevice::masterTakenElsewhere(bool taken) {
+  spec_.master_elsewhere = taken;
+  record_->master = record_->master && !taken;
+}
+
 void FakeDrmDevice::unplug(const std::string& name) {
   if (FakeConnector* c = byName(name)) {
     c->status = ConnectorStatus::Disconnected;

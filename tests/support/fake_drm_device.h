@@ -100,6 +100,8 @@ class FakeDrmDevice final : public hal::kms::DrmDevice {
   // Completes the flip in flight: its event becomes readable. False if none.
   bool completeFlip(int64_t timestamp_ns);
   bool flipPending() const { return pending_flip_.has_value(); }
+  // Another process becomes master (we lose it), or lets go again.
+  void masterTakenElsewhere(bool taken);
   void unplug(const std::string& name);
   void replug(const std::string& name, std::vector<hal::kms::DrmModeInfo> modes);
   const hal::kms::DrmCrtcInfo& crtcState() const { return crtc_; }

@@ -160,9 +160,9 @@ TEST(HalKmsSelection, UnknownModeIsAnErrorListingTheOffered) {
   EXPECT_EQ(display.error().message,
             "/dev/dri/card0 HDMI-A-1: no mode 3840x2160@60; offered: 32x16@60, 50x20@60 "
             "(preferred), 32x16@30");
-  // Nothing was set, and the CRTC shows the console again.
+  // Nothing was set: the console was never disturbed.
   EXPECT_EQ(rig.record().find("atomicCommit"), -1);
-  EXPECT_EQ(rig.record().set_crtcs.back().fb_id, fake::kConsoleFb);
+  EXPECT_TRUE(rig.record().set_crtcs.empty());
 }
 
 TEST(HalKmsSelection, AutoCardSkipsCardsWithNothingConnected) {
@@ -420,6 +420,22 @@ TEST(HalKmsMaster, HeldByAnotherProcessIsAClearRetryableError) {
   EXPECT_EQ(rig.record().find("atomicCommit"), -1);
   EXPECT_EQ(rig.record().find("setCrtc"), -1);
   EXPECT_EQ(rig.record().live_buffers, 0);
+}
+
+TEST(HalKmsMaster, LostToAnotherProcessSetModeSaysSoAndWorksOnceItIsBack) {
+  Rig rig;
+  std::unique_ptr<KmsDisplay> display = rig.openOk();
+  ASSERT_TRUE(display);
+  rig.device().masterTakenElsewhere(true);
+  const Status refused = display->setMode(display->modes()[0]);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().message,
+            "/dev/dri/card0: another process holds DRM master (a desktop or another lensletd?); "
+            "will retry");
+  rig.device().masterTakenElsewhere(false);
+  ASSERT_TRUE(display->setMode(display->modes()[0]).ok());
+  EXPECT_EQ(display->currentMode()->name, "32x16@60");
+  EXPECT_TRUE(rig.record().master);
 }
 
 // ---------------------------------------------------------------- hotplug
