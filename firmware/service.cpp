@@ -386,6 +386,13 @@ void Service::present(bool new_eia) {
   if (!display_up_) {
     return;
   }
+  if (!display_->currentMode()) {
+    // A panel that came back but could not take its mode again.
+    if (Status s = setUpDisplay(); !s) {
+      display_fault_ = "display: " + s.error().message;
+      return;
+    }
+  }
   if (!eia_.empty()) {
     if (eia_.size() == eia_rect_.size()) {
       eia_.copyTo(panel_(eia_rect_));

@@ -3,6 +3,7 @@
 #include <mutex>
 
 #include "hal/gpio/gpio_backend.h"
+#include "hal/kms/kms_backend.h"
 
 namespace lenslet::hal {
 
@@ -11,6 +12,7 @@ void registerHardwareBackends() {
   std::call_once(once, [] {
     // Each family registers its factories (and camera probes) here.
     gpio::registerGpiodBackend();
+    kms::registerKmsBackend();
   });
 }
 
