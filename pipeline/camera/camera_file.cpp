@@ -312,4 +312,56 @@ Result<CameraModel> loadCameraFile(const std::filesystem::path& path) {
   return parseCameraFile(text.str(), path.string());
 }
 
+namespace {
+
+// fmt's "{}" is the shortest text that parses back to the same double; TOML
+// reads it as a float, or as an integer when it has no point (both accepted).
+std::string numberList(const double* values, size_t count) {
+  std::string out = "[";
+  for (size_t i = 0; i < count; ++i) {
+    out += fmt::format("{}{}", i == 0 ? "" : ", ", values[i]);
+  }
+  return out + "]";
+}
+
+std::string intrinsicsTable(std::string_view name, const Intrinsics& in) {
+  return fmt::format(
+      "[{}]\nwidth = {}\nheight = {}\nfx = {}\nfy = {}\ncx = {}\ncy = {}\ndistortion = {}\n", name,
+      in.width, in.height, in.fx, in.fy, in.cx, in.cy,
+      numberList(in.distortion.data(), in.distortion.size()));
+}
+
+}  // namespace
+
+std::string formatCameraFile(const CameraModel& model, const std::string& description) {
+  std::string out;
+  if (!description.empty()) {
+    std::ostringstream quoted;
+    quoted << toml::value<std::string>(description);  // toml++ escapes it
+    out += "description = " + quoted.str() + "\n\n";
+  }
+  out += intrinsicsTable("depth", model.depth) + "\n" + intrinsicsTable("color", model.color);
+  const double translation[3] = {model.translation_mm.x, model.translation_mm.y,
+                                 model.translation_mm.z};
+  out += fmt::format("\n[depth_to_color]\nrotation = {}\ntranslation_mm = {}\n",
+                     numberList(model.rotation.m, 9), numberList(translation, 3));
+  return out;
+}
+
+Status writeCameraFile(const std::filesystem::path& path, const CameraModel& model,
+                       const std::string& description) {
+  const std::string text = formatCameraFile(model, description);
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) {
+    return Error{
+        fmt::format("cannot create camera file '{}': {}", path.string(), std::strerror(errno))};
+  }
+  out << text;
+  out.close();
+  if (!out) {
+    return Error{fmt::format("cannot write camera file '{}'", path.string())};
+  }
+  return Ok{};
+}
+
 }  // namespace lenslet

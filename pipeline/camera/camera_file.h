@@ -34,4 +34,14 @@ namespace lenslet {
 Result<CameraModel> parseCameraFile(std::string_view text, const std::string& source_name);
 Result<CameraModel> loadCameraFile(const std::filesystem::path& path);
 
+// The camera file text of `model`, which parseCameraFile reads back to an
+// equal model: numbers are written in the shortest form that round-trips.
+// An empty description is left out.
+std::string formatCameraFile(const CameraModel& model, const std::string& description = {});
+
+// Writes formatCameraFile(model, description) to `path` (replacing it). The
+// folder must exist. Errors name the path.
+Status writeCameraFile(const std::filesystem::path& path, const CameraModel& model,
+                       const std::string& description = {});
+
 }  // namespace lenslet

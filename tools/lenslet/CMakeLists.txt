@@ -1,6 +1,7 @@
 file(GLOB LENSLET_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(lenslet ${LENSLET_TOOL_SOURCES})
-target_link_libraries(lenslet PRIVATE lenslet_pipeline lenslet_config lenslet_sim_world CLI11::CLI11 fmt::fmt
+target_link_libraries(lenslet PRIVATE lenslet_pipeline lenslet_config lenslet_sim_world
+  lenslet_hal lenslet_hal_backends lenslet_sim_hal CLI11::CLI11 fmt::fmt
   lenslet_warnings lenslet_options)
 install(TARGETS lenslet RUNTIME DESTINATION bin)
 target_compile_definitions(lenslet PRIVATE

@@ -20,5 +20,7 @@ Runner addCiirCommand(CLI::App& app);
 Runner addPsnrCommand(CLI::App& app);
 Runner addBenchCommand(CLI::App& app);
 Runner addEvalCommand(CLI::App& app);
+Runner addRecordCommand(CLI::App& app);
+Runner addProbeCommand(CLI::App& app);
 
 }  // namespace lenslet::tool

@@ -1,5 +1,6 @@
 // lenslet: the offline tool of the Lenslet unit (render, reconstruct,
-// compare, benchmark) on the same pipeline the service runs.
+// compare, benchmark, record and probe cameras) on the same pipeline the
+// service runs.
 
 #include <exception>
 #include <vector>
@@ -14,8 +15,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   using namespace lenslet::tool;
   std::vector<std::pair<CLI::App*, Runner>> commands;
-  for (auto add :
-       {addRenderCommand, addCiirCommand, addPsnrCommand, addBenchCommand, addEvalCommand}) {
+  for (auto add : {addRenderCommand, addCiirCommand, addPsnrCommand, addBenchCommand,
+                   addEvalCommand, addRecordCommand, addProbeCommand}) {
     Runner run = add(app);
     commands.emplace_back(app.get_subcommands({}).back(), std::move(run));
   }

@@ -1,0 +1,166 @@
+#include "hal/replay/recording_reader.h"
+
+#include <charconv>
+#include <fstream>
+#include <stdexcept>
+#include <string_view>
+#include <system_error>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "hal/replay/recording_layout.h"
+#include "pipeline/camera/camera_file.h"
+#include "pipeline/camera/frame_io.h"
+
+namespace lenslet::hal::replay {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kMillimetresPerMetre = 1000.0;
+
+std::vector<std::string_view> splitFields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  size_t begin = 0;
+  for (;;) {
+    const size_t comma = line.find(',', begin);
+    fields.push_back(line.substr(begin, comma == std::string_view::npos ? comma : comma - begin));
+    if (comma == std::string_view::npos) {
+      return fields;
+    }
+    begin = comma + 1;
+  }
+}
+
+template <typename T>
+bool parseInteger(std::string_view text, T& out) {
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, out);
+  return !text.empty() && ec == std::errc() && ptr == end;
+}
+
+// A file inside the folder: relative, no "..", under the given subfolder.
+bool isInside(std::string_view file, std::string_view subfolder) {
+  const fs::path path(file);
+  if (path.is_absolute() || file.substr(0, subfolder.size() + 1) != std::string(subfolder) + "/") {
+    return false;
+  }
+  for (const fs::path& part : path) {
+    if (part == "..") {
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
+  std::error_code ec;
+  if (!fs::is_directory(folder, ec)) {
+    return Error{
+        fmt::format("recording folder '{}' does not exist or is not a folder", folder.string())};
+  }
+  RecordingReader reader;
+  reader.folder_ = folder;
+  Result<CameraModel> camera = loadCameraFile(folder / kCameraFileName);
+  if (!camera) {
+    return Error{fmt::format("recording '{}': {}", folder.string(), camera.error().message)};
+  }
+  reader.camera_ = *camera;
+
+  const std::string csv = (folder / kFramesFileName).string();
+  std::ifstream in(folder / kFramesFileName, std::ios::binary);
+  if (!in) {
+    return Error{fmt::format("{}: cannot open (a recording needs its frame list)", csv)};
+  }
+  std::string line;
+  int number = 0;
+  const auto fail = [&](const std::string& what) {
+    return Error{fmt::format("{}:{}: {}", csv, number, what)};
+  };
+  while (std::getline(in, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') {
+      line.pop_back();
+    }
+    if (number == 1) {
+      if (line != kFramesHeader) {
+        return fail(fmt::format("header is '{}', expected '{}'", line, kFramesHeader));
+      }
+      continue;
+    }
+    if (line.empty()) {
+      continue;  // a trailing blank line
+    }
+    const std::vector<std::string_view> f = splitFields(line);
+    if (f.size() != 5) {
+      return fail(fmt::format("{} field(s), expected 5 ({})", f.size(), kFramesHeader));
+    }
+    RecordingEntry entry;
+    entry.line = number;
+    size_t index = 0;
+    if (!parseInteger(f[0], index) || index != reader.entries_.size() + 1) {
+      return fail(fmt::format("index '{}' should be {} (rows count from 1, in order)", f[0],
+                              reader.entries_.size() + 1));
+    }
+    if (!parseInteger(f[1], entry.sequence)) {
+      return fail(fmt::format("sequence '{}' is not an unsigned integer", f[1]));
+    }
+    if (!parseInteger(f[2], entry.timestamp_ns)) {
+      return fail(fmt::format("timestamp_ns '{}' is not an integer", f[2]));
+    }
+    if (!reader.entries_.empty() && entry.timestamp_ns < reader.entries_.back().timestamp_ns) {
+      return fail(fmt::format("timestamp_ns {} is before the previous row's {}", entry.timestamp_ns,
+                              reader.entries_.back().timestamp_ns));
+    }
+    if (!isInside(f[3], kDepthFolder)) {
+      return fail(fmt::format("depth '{}' is not a file under {}/", f[3], kDepthFolder));
+    }
+    if (!f[4].empty() && !isInside(f[4], kColorFolder)) {
+      return fail(fmt::format("color '{}' is not a file under {}/", f[4], kColorFolder));
+    }
+    entry.depth_file = f[3];
+    entry.color_file = f[4];
+    reader.entries_.push_back(std::move(entry));
+  }
+  if (in.bad()) {
+    return Error{fmt::format("{}: read error", csv)};
+  }
+  if (number == 0) {
+    return Error{fmt::format("{}: empty, expected the header '{}'", csv, kFramesHeader)};
+  }
+  if (reader.entries_.empty()) {
+    return Error{fmt::format("{}: no frames (only the header)", csv)};
+  }
+  return reader;
+}
+
+Result<RgbdFrame> RecordingReader::load(size_t i) const {
+  const RecordingEntry& entry = entries_.at(i);
+  const auto where = [&](const Error& error) {
+    return Error{
+        fmt::format("{}:{}: {}", (folder_ / kFramesFileName).string(), entry.line, error.message)};
+  };
+  RgbdFrame frame;
+  Result<cv::Mat> depth =
+      loadDepthImage(pathOf(entry.depth_file), kMillimetresPerMetre, camera_.depth);
+  if (!depth) {
+    return where(depth.error());
+  }
+  frame.depth_mm = std::move(depth).value();
+  if (!entry.color_file.empty()) {
+    Result<cv::Mat> color = loadColorImage(pathOf(entry.color_file), camera_.color);
+    if (!color) {
+      return where(color.error());
+    }
+    frame.color = std::move(color).value();
+  }
+  frame.camera = camera_;
+  frame.sequence = entry.sequence;
+  frame.timestamp_ns = entry.timestamp_ns;
+  return frame;
+}
+
+}  // namespace lenslet::hal::replay
