@@ -534,6 +534,114 @@ expect_stderr "--preset"
 expect_no_file "$TMP/zero.png"
 report "render --preset 0 (the lens plane) is refused"
 
+# --- 5. record and probe ----------------------------------------------------
+
+help_check record --camera --out
+expect_stdout --frames --seconds --config
+report "record --help exits 0 and shows --camera/--out as required"
+
+# png_bit_depth FILE: the IHDR bit depth (byte 25) of a PNG.
+png_bit_depth() {
+  od -An -v -tu1 -j24 -N1 "$1" 2>/dev/null | tr -d ' '
+}
+
+REC=$TMP/rec
+run record --camera sim --frames 3 --out "$REC"
+expect_rc 0
+expect_stdout "recorded 3/3 frames, 0 dropped" "recorded 3 frames in " "to $REC"
+[ "$(sed -n 1p "$REC/frames.csv" 2>/dev/null)" = "index,sequence,timestamp_ns,depth,color" ] ||
+  fail "frames.csv does not start with the header index,sequence,timestamp_ns,depth,color"
+[ "$(wc -l <"$REC/frames.csv" 2>/dev/null | tr -d ' ')" = 4 ] || fail "frames.csv has not 1 + 3 lines"
+for i in 1 2 3; do
+  row=$(sed -n "$((i + 1))p" "$REC/frames.csv" 2>/dev/null)
+  echo "$row" | grep -qE "^$i,$((i - 1)),[0-9]+,depth/00000$i\.png,color/00000$i\.png\$" ||
+    fail "frames.csv row $i is '$row'"
+  expect_png "$REC/depth/00000$i.png" 512x424
+  [ "$(png_bit_depth "$REC/depth/00000$i.png")" = 16 ] || fail "depth/00000$i.png is not 16-bit"
+  expect_png "$REC/color/00000$i.png" 512x424
+done
+t1=$(sed -n 2p "$REC/frames.csv" | cut -d, -f3)
+t3=$(sed -n 4p "$REC/frames.csv" | cut -d, -f3)
+# The sim camera runs at 30 Hz: two intervals are 66.7 ms (within 1 ms).
+awk -v a="${t1:-0}" -v b="${t3:-0}" 'BEGIN { d = b - a; exit !(d > 65666666 && d < 67666668) }' ||
+  fail "timestamps $t1 .. $t3 are not two 30 Hz intervals apart"
+expect_in "$REC/camera.toml" "[depth]" "width = 512" "height = 424" "[color]"
+report "record --camera sim --frames 3 writes camera.toml, frames.csv and 3 16-bit depth and colour PNGs"
+
+run record --camera sim --frames 3 --out "$REC"
+expect_rc 1
+expect_stderr "lenslet record:" "$REC" "not empty"
+[ "$(wc -l <"$REC/frames.csv" | tr -d ' ')" = 4 ] || fail "the existing recording was changed"
+report "record into a non-empty folder: exit 1, message names it, the recording is untouched"
+
+run record --camera bogus --frames 3 --out "$TMP/rec_bogus"
+expect_rc 2
+expect_stderr "--camera bogus" "sim" "replay"
+expect_no_file "$TMP/rec_bogus"
+report "record --camera bogus: exit 2, message lists the registered backends"
+
+run record --camera sim --frames 3 --seconds 1 --out "$TMP/rec_both"
+expect_rc 2
+expect_no_file "$TMP/rec_both"
+report "record with both --frames and --seconds: exit 2"
+
+printf '[camera.replay]\nfolder = "rec"\npace = "fast"\n' >"$TMP/replay.toml"
+run record --camera replay --config "$TMP/replay.toml" --frames 5 --out "$TMP/rec_replay"
+expect_rc 0
+seqs=$(sed 1d "$TMP/rec_replay/frames.csv" 2>/dev/null | cut -d, -f2 | tr '\n' ' ')
+[ "$seqs" = "0 1 2 3 4 " ] || fail "replayed sequences are '$seqs', expected '0 1 2 3 4 '"
+expect_same "$REC/depth/000001.png" "$TMP/rec_replay/depth/000001.png"
+expect_same "$REC/color/000003.png" "$TMP/rec_replay/color/000003.png"
+expect_same "$REC/depth/000001.png" "$TMP/rec_replay/depth/000004.png"
+report "recording the replay of a recording gives its files back, looping with continued sequences"
+
+printf '[camera.replay]\nfolder = "rec"\npase = "fast"\n' >"$TMP/replay_typo.toml"
+run record --camera replay --config "$TMP/replay_typo.toml" --frames 1 --out "$TMP/rec_typo"
+expect_rc 1
+expect_stderr "$TMP/replay_typo.toml:3:" "camera.replay.pase"
+expect_no_file "$TMP/rec_typo"
+report "record with an unknown key in [camera.replay]: exit 1, message has file, line and key"
+
+# Ctrl-C: the frames recorded so far are all kept, and listed.
+LAST_CMD="lenslet record --camera sim --out $TMP/rec_int (SIGINT while recording)"
+"$LENSLET" record --camera sim --out "$TMP/rec_int" >"$TMP/stdout" 2>"$TMP/stderr" &
+pid=$!
+(sleep 20 && kill -KILL "$pid" 2>/dev/null) &
+watchdog=$!
+# The first progress line shows that recording (and the SIGINT handler) runs.
+tries=0
+while ! grep -qF "recorded" "$TMP/stdout" 2>/dev/null && [ $tries -lt 100 ]; do
+  sleep 0.1
+  tries=$((tries + 1))
+done
+sleep 0.5
+kill -INT "$pid"
+wait "$pid"
+RC=$?
+kill "$watchdog" 2>/dev/null
+expect_rc 0
+n=$(tr '\r' '\n' <"$TMP/stdout" | sed -n 's/^interrupted: recorded \([0-9][0-9]*\) frames in .*/\1/p')
+rows=$(sed 1d "$TMP/rec_int/frames.csv" 2>/dev/null | wc -l | tr -d ' ')
+if [ -z "$n" ] || [ "$n" -lt 1 ]; then
+  fail "no 'interrupted: recorded N frames' with N > 0 on stdout"
+elif [ "$rows" != "$n" ]; then
+  fail "frames.csv lists $rows frames, the summary says $n"
+fi
+for f in $(sed 1d "$TMP/rec_int/frames.csv" 2>/dev/null | cut -d, -f4,5 | tr ',' ' '); do
+  [ -s "$TMP/rec_int/$f" ] || fail "$f is listed but missing"
+done
+report "record stopped by SIGINT exits 0 and keeps every frame it reports"
+
+run probe
+case $RC in
+  0) expect_stdout BACKEND KIND ID FIRMWARE MODES PROBLEM ;;
+  1) expect_stdout "hint:" ;;
+  *) fail "exit status $RC, expected 0 (a usable camera) or 1 (none)" ;;
+esac
+[ "$RC" -ne 1 ] || grep -qF -e "no camera found" -e "BACKEND" "$TMP/stdout" ||
+  fail "exit 1 without 'no camera found' or a table"
+report "probe exits 0 with a table or 1 with a hint"
+
 # No command above may have ended in the catch-all of main().
 LAST_CMD=
 if grep -F "internal error" "$TMP/all_stderr" >"$TMP/internal" 2>/dev/null; then
