@@ -107,8 +107,8 @@ Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> 
                     folder_.string(), index, frame.sequence)};
   }
   if (!camera_) {
-    if (Status s =
-            writeCameraFile(folder_ / kCameraFileName, frame.camera, "recorded by lenslet record");
+    if (Status s = writeCameraFile(folder_ / kCameraFileName, frame.camera,
+                                   "the camera of this recording");
         !s) {
       return s;
     }

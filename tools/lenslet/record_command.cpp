@@ -110,7 +110,7 @@ Result<CameraSettings> readCameraSettings(const std::string& path, const std::st
 
 class Progress {
  public:
-  Progress(const RecordOptions& o) : o_(o) {}
+  explicit Progress(const RecordOptions& o) : o_(o) {}
 
   // Rewrites the line in place, at most ~10 times a second unless forced.
   void show(uint64_t recorded, uint64_t dropped, double elapsed_s, bool force) {
