@@ -4,6 +4,7 @@
 
 #include "hal/gpio/gpio_backend.h"
 #include "hal/kms/kms_backend.h"
+#include "hal/replay/replay_backend.h"
 
 namespace lenslet::hal {
 
@@ -13,6 +14,7 @@ void registerHardwareBackends() {
     // Each family registers its factories (and camera probes) here.
     gpio::registerGpiodBackend();
     kms::registerKmsBackend();
+    replay::registerReplayBackend();
   });
 }
 

@@ -1,9 +1,9 @@
 file(GLOB LENSLET_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(lenslet ${LENSLET_TOOL_SOURCES})
 target_link_libraries(lenslet PRIVATE lenslet_pipeline lenslet_config lenslet_sim_world
-  lenslet_hal lenslet_hal_backends lenslet_sim_hal CLI11::CLI11 fmt::fmt
+  lenslet_hal lenslet_hal_hardware lenslet_sim_hal CLI11::CLI11 fmt::fmt
   lenslet_warnings lenslet_options)
-install(TARGETS lenslet RUNTIME DESTINATION bin)
+install(TARGETS lenslet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 target_compile_definitions(lenslet PRIVATE
   LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   LENSLET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

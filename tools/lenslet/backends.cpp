@@ -1,13 +1,13 @@
 #include "tools/lenslet/backends.h"
 
-#include "hal/replay/replay_backend.h"
+#include "hal/hardware_backends.h"
 #include "sim/hal/sim_backends.h"
 
 namespace lenslet::tool {
 
 void registerToolBackends() {
   sim::registerSimBackends();
-  hal::replay::registerReplayBackend();
+  hal::registerHardwareBackends();
 }
 
 }  // namespace lenslet::tool

@@ -4,7 +4,8 @@
 
 namespace lenslet::tool {
 
-// The simulated backends and the replay camera. Idempotent.
+// The simulated backends and every hardware family (cameras included, so
+// that record and probe see real devices). Idempotent.
 void registerToolBackends();
 
 }  // namespace lenslet::tool
