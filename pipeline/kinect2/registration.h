@@ -1,0 +1,51 @@
+#pragma once
+// Depth -> colour registration of the Kinect v2 (spec kinect2-usb.md 6): the
+// polynomial model of the device's colour parameters, nearest-neighbour
+// undistortion of the depth image and a z-buffer that blacks out colour seen
+// only by the depth camera (occluded from the colour camera).
+//
+// The public images are un-mirrored (as an ordinary camera sees the scene);
+// internally the device's parameters are applied in the device's own,
+// mirrored coordinates: un-mirrored column x is device column 511 - x, and
+// colour column u is device colour column 1919 - u.
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "pipeline/camera/camera_model.h"
+#include "pipeline/kinect2/device_params.h"
+
+namespace lenslet::kinect2 {
+
+inline constexpr int kColorWidth = 1920;
+inline constexpr int kColorHeight = 1080;
+
+class Registration {
+ public:
+  Registration(const DepthCameraParams& depth, const ColorCameraParams& color);
+
+  // depth_mm: a DecodedDepth's depth (CV_32FC1 424x512, un-mirrored);
+  // color_bgr: 1920x1080 CV_8UC3, un-mirrored. Outputs the undistorted depth
+  // (CV_32FC1 424x512) and the colour registered to it (CV_8UC3 424x512,
+  // black where none). Throws std::invalid_argument on other sizes or types.
+  void apply(const cv::Mat& depth_mm, const cv::Mat& color_bgr, cv::Mat& undistorted_depth_mm,
+             cv::Mat& registered_bgr) const;
+
+  // Device-coordinate colour pixel (unrounded, 6.2) of undistorted device
+  // depth pixel (x, y) at depth z_mm > 0.
+  void colorPixelOfDevicePixel(int x, int y, float z_mm, float& u, float& v) const;
+
+  // Intrinsics of the undistorted, un-mirrored depth image (no distortion);
+  // colour registered to depth (same intrinsics, identity extrinsics).
+  CameraModel cameraModel() const;
+
+ private:
+  DepthCameraParams depth_;
+  ColorCameraParams color_;
+  std::vector<int> sample_index_;  // per undistorted device pixel: distorted device index or -1
+  std::vector<float> rx_;          // per pixel: r_x of 6.1
+  std::vector<int> ryi_;           // per pixel: rounded r_y
+};
+
+}  // namespace lenslet::kinect2
