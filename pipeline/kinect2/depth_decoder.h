@@ -21,6 +21,8 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <span>
 #include <vector>
 
@@ -68,6 +70,9 @@ class DepthDecoder {
  public:
   DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
                DepthDecoderOptions options = {}, double p0_phase_scale = kP0PhaseScaleLibfreenect2);
+  ~DepthDecoder();
+  DepthDecoder(const DepthDecoder&) = delete;
+  DepthDecoder& operator=(const DepthDecoder&) = delete;
 
   // raw_frame: the 10 sub-images (without footers) in subsequence order,
   // kRawDepthFrameBytes long; another size throws std::invalid_argument.
@@ -77,14 +82,19 @@ class DepthDecoder {
   int unconvergedPixels() const { return unconverged_; }
 
  private:
-  static constexpr int kPixels = kDepthWidth * kDepthHeight;
+  struct Scratch;
+  void decodeInto(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
+
   DepthDecoderOptions options_;
   int unconverged_ = 0;
-  std::vector<float> xtable_, ztable_;  // device coordinates, row-major
-  // Per group k and phase step j: cos and -sin of (theta_k + phi_j), scaled by
-  // the group's gain, interleaved per pixel as [k][j] (9 + 9 floats a pixel).
+  std::vector<float> xtable_, ztable_;  // device column, output row; row-major
+  // Per pixel and group k: gain * cos(theta_k), gain * sin(theta_k) (5.1),
+  // six floats a pixel; theta_k is the P0 phase offset.
   std::vector<float> trig_;
-  std::vector<uint32_t> bit_offset_;  // per device pixel: bit of its sample in a sub-image
+  std::array<uint32_t, kDepthWidth> column_bit_;  // bit of device column x within a stream row
+  // Reused between frames; a concurrent decode() allocates its own.
+  mutable std::mutex scratch_mutex_;
+  std::unique_ptr<Scratch> scratch_;
 };
 
 }  // namespace lenslet::kinect2
