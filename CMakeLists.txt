@@ -17,6 +17,7 @@ endif()
 
 option(LENSLET_WERROR "Treat compiler warnings as errors" ON)
 option(LENSLET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(LENSLET_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
 set(LENSLET_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
 set_property(CACHE LENSLET_SANITIZE PROPERTY STRINGS "" address thread)
 
@@ -57,6 +58,10 @@ add_subdirectory(tools/lenslet)
 if(LENSLET_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(LENSLET_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
 endif()
 
 install(FILES config/lenslet.toml DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/lenslet)

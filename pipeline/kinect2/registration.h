@@ -8,6 +8,10 @@
 // internally the device's parameters are applied in the device's own,
 // mirrored coordinates: un-mirrored column x is device column 511 - x, and
 // colour column u is device colour column 1919 - u.
+//
+// Differences from libfreenect2: a colour column outside 0..1919 maps to no
+// colour (libfreenect2 lets it wrap into the neighbouring row), and the
+// z-buffer window is clipped at the image's left and right edges.
 
 #include <vector>
 
@@ -45,7 +49,7 @@ class Registration {
   ColorCameraParams color_;
   std::vector<int> sample_index_;  // per undistorted device pixel: distorted device index or -1
   std::vector<float> rx_;          // per pixel: r_x of 6.1
-  std::vector<int> ryi_;           // per pixel: rounded r_y
+  std::vector<float> ry_;          // per pixel: r_y of 6.1 (the colour row)
 };
 
 }  // namespace lenslet::kinect2

@@ -9,6 +9,7 @@
 #include "pipeline/kinect2/depth_decoder.h"
 #include "pipeline/kinect2/device_params.h"
 #include "pipeline/kinect2/raw_depth_layout.h"
+#include "pipeline/kinect2/registration.h"
 #include "sim/kinect2_usb/raw_depth_encoder.h"
 
 namespace lenslet::kinect2 {
@@ -311,6 +312,109 @@ TEST(Kinect2DecodeOrientation, NearerOnTheLeftStaysOnTheLeft) {
       DepthDecoder(params, p0).decode(encodeRawDepth(scene.depth, scene.amplitude, params, p0));
   EXPECT_NEAR(out.depth_mm.at<float>(212, 60), 1000.0f, 10.0f);
   EXPECT_NEAR(out.depth_mm.at<float>(212, 450), 2500.0f, 25.0f);
+}
+
+// --- 6: registration -----------------------------------------------------
+
+// Every colour pixel has its own colour: B, G = low bytes of column and row,
+// R = their high bits.
+cv::Mat colourPattern() {
+  cv::Mat bgr(kColorHeight, kColorWidth, CV_8UC3);
+  for (int v = 0; v < kColorHeight; ++v) {
+    for (int u = 0; u < kColorWidth; ++u) {
+      bgr.at<cv::Vec3b>(v, u) =
+          cv::Vec3b(uint8_t(u & 255), uint8_t(v & 255), uint8_t(((u >> 8) << 4) | (v >> 8)));
+    }
+  }
+  return bgr;
+}
+
+// 6.2 in its closed form, for device depth pixel (x, y) at depth z:
+// u = P_x / q_c + f_c * shift_m * (1/z - 1/shift_d) + c_cx, v = P_y / q_c + c_cy,
+// returned as the un-mirrored colour pixel (column 1919 - round(u)).
+cv::Point predictedColourPixel(const DepthCameraParams& d, const ColorCameraParams& c, int x, int y,
+                               double z) {
+  const double mx = (x - d.cx) * 0.01, my = (y - d.cy) * 0.01;
+  const double terms[10] = {mx * mx * mx, my * my * my, mx * mx * my, mx * my * my, mx * mx,
+                            my * my,      mx * my,      mx,           my,           1.0};
+  double px = 0, py = 0;
+  for (int i = 0; i < 10; ++i) {
+    px += c.mx[i] * terms[i];
+    py += c.my[i] * terms[i];
+  }
+  const double u =
+      px / 0.002199 + double(c.color_f) * c.shift_m * (1.0 / z - 1.0 / c.shift_d) + c.color_cx;
+  const double v = py / 0.002199 + c.color_cy;
+  return {kColorWidth - 1 - int(std::lround(u)), int(std::lround(v))};
+}
+
+TEST(Kinect2DecodeRegistration, FlatWallTakesThePredictedColourPixels) {
+  const DepthCameraParams d = typicalDepthCameraParams();
+  const ColorCameraParams c = typicalColorCameraParams();
+  const Registration registration(d, c);
+  const cv::Mat colour = colourPattern();
+  const cv::Mat wall(kH, kW, CV_32FC1, cv::Scalar(2000.0f));
+  cv::Mat undistorted, registered;
+  registration.apply(wall, colour, undistorted, registered);
+  ASSERT_EQ(registered.type(), CV_8UC3);
+  ASSERT_EQ(registered.size(), wall.size());
+
+  // By hand: device pixel (261, 204) is the principal point, so m_x = m_y = 0:
+  // u = 0.02 / 0.002199 + 1081.37 * 52 * (1/2000 - 1/863) + 959.5 = 931.55,
+  // v = 0.005 / 0.002199 + 539.5 = 541.77; un-mirrored: output column
+  // 511 - 261 = 250, colour column 1919 - 932 = 987, row 542.
+  EXPECT_EQ(undistorted.at<float>(204, 250), 2000.0f);
+  EXPECT_EQ(registered.at<cv::Vec3b>(204, 250), colour.at<cv::Vec3b>(542, 987));
+
+  const cv::Rect colour_frame(0, 0, kColorWidth, kColorHeight);
+  for (const cv::Point device :
+       {cv::Point(20, 150), cv::Point(100, 300), cv::Point(480, 250), cv::Point(400, 100)}) {
+    const cv::Point expected = predictedColourPixel(d, c, device.x, device.y, 2000.0);
+    ASSERT_TRUE(colour_frame.contains(expected)) << device << " -> " << expected;
+    const cv::Vec3b got = registered.at<cv::Vec3b>(device.y, kW - 1 - device.x);
+    EXPECT_EQ(got, colour.at<cv::Vec3b>(expected)) << device << " -> " << expected;
+    EXPECT_EQ(undistorted.at<float>(device.y, kW - 1 - device.x), 2000.0f) << device;
+  }
+  // The depth camera sees further up and down than the colour camera: the
+  // top rows map above the colour frame and stay black.
+  const cv::Point above = predictedColourPixel(d, c, 20, 15, 2000.0);
+  ASSERT_LT(above.y, 0);
+  EXPECT_EQ(registered.at<cv::Vec3b>(15, kW - 1 - 20), cv::Vec3b(0, 0, 0));
+}
+
+TEST(Kinect2DecodeRegistration, WallBehindANearBoxIsBlackWhereTheColourCameraCannotSeeIt) {
+  const DepthCameraParams d = typicalDepthCameraParams();
+  const ColorCameraParams c = typicalColorCameraParams();
+  const Registration registration(d, c);
+  const cv::Mat colour = colourPattern();
+  cv::Mat depth(kH, kW, CV_32FC1, cv::Scalar(2000.0f));
+  depth(cv::Rect(250, 150, 50, 100)).setTo(800.0f);
+  cv::Mat undistorted, registered;
+  registration.apply(depth, colour, undistorted, registered);
+  // The colour camera sits beside the depth camera: the box (colour shift
+  // +5.1 px at 800 mm) covers the colour pixels of the wall (shift -37.0 px
+  // at 2000 mm) up to (5.1 + 37.0) / 2.96 = 14 depth pixels to its left in
+  // the un-mirrored image, i.e. output columns ~236..249.
+  const cv::Vec3b black(0, 0, 0);
+  EXPECT_EQ(registered.at<cv::Vec3b>(200, 240), black);
+  EXPECT_EQ(registered.at<cv::Vec3b>(200, 246), black);
+  EXPECT_NE(registered.at<cv::Vec3b>(200, 228), black);  // beyond the shadow
+  EXPECT_NE(registered.at<cv::Vec3b>(200, 310), black);  // the other side
+  // The box itself takes its own predicted colour.
+  const int x_out = 275, y = 200;
+  const cv::Point expected = predictedColourPixel(d, c, kW - 1 - x_out, y, 800.0);
+  EXPECT_EQ(registered.at<cv::Vec3b>(y, x_out), colour.at<cv::Vec3b>(expected));
+}
+
+TEST(Kinect2DecodeRegistration, CameraModelIsTheUnmirroredUndistortedDepthCamera) {
+  const DepthCameraParams d = typicalDepthCameraParams();
+  const CameraModel model = Registration(d, typicalColorCameraParams()).cameraModel();
+  EXPECT_EQ(model.depth.width, kW);
+  EXPECT_EQ(model.depth.height, kH);
+  EXPECT_FLOAT_EQ(float(model.depth.fx), d.fx);
+  EXPECT_DOUBLE_EQ(model.depth.cx, 511.0 - double(d.cx));
+  EXPECT_FALSE(model.depth.hasDistortion());
+  EXPECT_TRUE(model.colorRegisteredToDepth());
 }
 
 }  // namespace
