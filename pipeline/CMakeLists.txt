@@ -6,3 +6,9 @@ target_link_libraries(lenslet_pipeline
   PUBLIC opencv_core opencv_imgproc opencv_imgcodecs tomlplusplus::tomlplusplus fmt::fmt Threads::Threads
   PRIVATE embree lenslet_warnings lenslet_options)
 target_link_libraries(lenslet_pipeline INTERFACE lenslet_options)
+
+# The Kinect v2 depth decoder's per-pixel loops vectorise only when sqrt
+# need not set errno and selects may evaluate both arms (it reads neither
+# errno nor the FP exception flags).
+set_source_files_properties(kinect2/depth_decoder.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

@@ -1,8 +1,10 @@
 #include "pipeline/kinect2/depth_decoder.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -35,45 +37,41 @@ constexpr float kEdgeFarDelta = 30.0f;
 constexpr float kEdgeMaxDelta = 100.0f;
 constexpr float kEdgeAvgDelta = 0.0f;
 
-// The bilateral range kernel exp(-1.442695 * E * delta) for delta in [0, 1],
-// tabulated with linear interpolation (relative error < 1e-5): 24 exp() a
-// pixel would cost more than the rest of the decoder.
-constexpr int kRangeKernelSteps = 1024;
-struct RangeKernel {
-  std::array<float, kRangeKernelSteps + 2> value;
-  RangeKernel() {
-    for (int i = 0; i <= kRangeKernelSteps + 1; ++i) {
-      value[std::size_t(i)] =
-          std::exp(-1.442695f * kBilateralExp * float(i) / float(kRangeKernelSteps));
-    }
-  }
-  float operator()(float delta) const {
-    const float position = std::clamp(delta, 0.0f, 1.0f) * float(kRangeKernelSteps);
-    const int index = int(position);
-    const float fraction = position - float(index);
-    return value[std::size_t(index)] +
-           fraction * (value[std::size_t(index) + 1] - value[std::size_t(index)]);
-  }
-};
+// The bilateral range kernel exp(-1.442695 * E * delta), delta in [0, 1],
+// without a libm call so that the loop vectorises: 2^t = 2^i * 2^f with
+// 2^f = sqrt(2) * e^((f - 1/2) ln 2) from its Taylor series to degree 5
+// (relative error < 3e-6). 24 exp() a pixel would otherwise cost more than
+// the rest of the decoder.
+inline float rangeKernel(float delta) {
+  constexpr float kScale = -1.442695f * kBilateralExp * 1.44269504f;  // to a power of two
+  const float t = kScale * std::clamp(delta, 0.0f, 1.0f) + 12.0f;     // in [1.5, 12]
+  const int i = int(t);
+  const float x = (t - float(i) - 0.5f) * 0.69314718f;
+  const float e =
+      1.0f + x * (1.0f + x * (0.5f + x * (1.0f / 6 + x * (1.0f / 24 + x * (1.0f / 120)))));
+  const float power = std::bit_cast<float>((i - 12 + 127) << 23);
+  return 1.41421356f * e * power;
+}
+
+// floor() for |v| < 2^31 that vectorises without SSE4.1.
+inline float floorFast(float v) {
+  const float truncated = float(int(v));
+  return truncated > v ? truncated - 1.0f : truncated;
+}
 
 // atan2 folded into [0, 2pi), with a minimax polynomial for atan on [0, 1]
 // (Abramowitz & Stegun 4.4.49, |error| < 1e-5 rad, i.e. < 0.01 mm of depth
-// per group): three std::atan2 a pixel are a third of the frame budget.
+// per group); branch-free so that it vectorises: three std::atan2 a pixel
+// would be a third of the frame budget. A zero vector gives 0 (5.5).
 inline float phaseOf(float b, float a) {
   const float ax = std::abs(a), ay = std::abs(b);
   const float hi = std::max(ax, ay), lo = std::min(ax, ay);
-  if (!(hi > 0.0f)) {
-    return 0.0f;  // zero vector (and NaN) -> 0, as 5.5 says
-  }
-  const float t = lo / hi, t2 = t * t;
+  const float t = lo / (hi > 0.0f ? hi : 1.0f), t2 = t * t;
   float r = t * (0.9998660f +
                  t2 * (-0.3302995f + t2 * (0.1801410f + t2 * (-0.0851330f + t2 * 0.0208351f))));
-  if (ay > ax)
-    r = 0.5f * kPi - r;
-  if (a < 0.0f)
-    r = kPi - r;
-  if (b < 0.0f)
-    r = kTwoPi - r;
+  r = ay > ax ? 0.5f * kPi - r : r;
+  r = a < 0.0f ? kPi - r : r;
+  r = b < 0.0f ? kTwoPi - r : r;
   return r;
 }
 
@@ -93,55 +91,61 @@ const std::array<float, 2048>& measurementTable() {
   return table;
 }
 
-// 5.5: the three wrapped phases and amplitudes -> unwrapped phase in units
-// of 2083.333 mm (0 = invalid); ir_sum receives the summed amplitude.
-inline float unwrappedPhase(const float* ab, float& ir_sum) {
-  float phase[3], amp[3];
-  for (int k = 0; k < 3; ++k) {
-    const float a = ab[2 * k], b = ab[2 * k + 1];
-    phase[k] = phaseOf(b, a);
-    amp[k] = model::kAbMultiplier * std::sqrt(a * a + b * b);
-  }
-  ir_sum = amp[0] + amp[1] + amp[2];
-  const float amp_min = std::min({amp[0], amp[1], amp[2]});
-  if (amp_min < model::kIndividualAbThreshold || ir_sum < model::kAbThreshold) {
-    return 0.0f;
-  }
-  const float t0 = phase[0] * (3.0f / kTwoPi);
-  const float t1 = phase[1] * (15.0f / kTwoPi);
-  const float t2 = phase[2] * (2.0f / kTwoPi);
-  const float t5 = 3.0f * std::floor((t1 - t0) * 0.333333f + 0.5f) + t0;
-  const float d = std::abs(t5 - t2);
-  const float rho = d - 2.0f * std::floor(d * 0.5f);  // |t5 - t2| mod 2
-  float t6 = t5, t7 = t1;
-  if (rho > 0.5f && rho < 1.5f) {  // odd: one more group-1 period
-    t6 += 15.0f;
-    t7 += 15.0f;
-  }
-  const float t8 = 0.5f * (2.0f * std::floor((t6 - t2) * 0.5f + 0.5f) + t2);
-  t6 *= 0.333333f;
-  t7 *= 0.066667f;
-  const float t9 = t6 + t7 + t8;
-  const float t10 = t9 < 0.0f ? 0.0f : 0.333333f * t9;
+constexpr float kMinConfidence2 = kMinDealiasConfidence * kMinDealiasConfidence;
+constexpr float kMaxConfidence2 = kMaxDealiasConfidence * kMaxDealiasConfidence;
 
-  // Consistency: the cross product of the three cycle counts with the unit
-  // frequency vector vanishes when they agree.
-  const float big6 = kTwoPi * t6, big7 = kTwoPi * t7, big8 = kTwoPi * t8;
-  const float e8 = 0.826977f * big7 - 0.110264f * big8;
-  const float e6 = 0.551318f * big8 - 0.826977f * big6;
-  const float e7 = 0.110264f * big6 - 0.551318f * big7;
-  const float norm2 = e6 * e6 + e7 * e7 + e8 * e8;
-  constexpr float kMin2 = kMinDealiasConfidence * kMinDealiasConfidence;
-  constexpr float kMax2 = kMaxDealiasConfidence * kMaxDealiasConfidence;
-  if (norm2 <= kMin2)
-    return t10;  // below the smallest possible confidence
-  if (norm2 > kMax2)
-    return 0.0f;
-  const float amp_max = std::max({amp[0], amp[1], amp[2]});  // slope < 0: A_max
+// 5.5 step 8 for a residual between the two clamps: gamma from the largest
+// amplitude (the default slope is negative).
+inline bool confident(float amp_max, float norm2) {
   float gamma = std::exp(
       3.321928f * (0.301030f * kAbConfidenceSlope * std::log(amp_max) + kAbConfidenceOffset));
   gamma = std::clamp(gamma, kMinDealiasConfidence, kMaxDealiasConfidence);
-  return gamma * gamma >= norm2 ? t10 : 0.0f;
+  return gamma * gamma >= norm2;
+}
+
+// One row of the bilateral filter (5.4) for one group, interior columns
+// 1..510. Planes a, b, inv_norm hold rows y-1, y, y+1 at offsets -w, 0, +w.
+// Writes the filtered (a, b) and clears pass[x] where the edge test fails.
+// Branch-free (bitwise &, | on the conditions) so that GCC vectorises it.
+void bilateralRow(const float* __restrict a, const float* __restrict b,
+                  const float* __restrict inv_norm, float* __restrict out_a,
+                  float* __restrict out_b, float* __restrict pass) {
+  constexpr std::ptrdiff_t w = kW;
+  constexpr std::ptrdiff_t offsets[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+  constexpr float gauss[8] = {kGaussCorner, kGaussEdge,   kGaussCorner, kGaussEdge,
+                              kGaussEdge,   kGaussCorner, kGaussEdge,   kGaussCorner};
+  for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
+    const float a_c = a[x], b_c = b[x], inv_c = inv_norm[x];
+    const float mag2_c = a_c * a_c + b_c * b_c;
+    const bool weak = mag2_c < kBilateralAbThreshold2;  // pure Gaussian average, T = 0
+    const float threshold = weak ? 0.0f : kBilateralAbThreshold2;
+    const float sharpness = weak ? 0.0f : 1.0f;
+    // libfreenect2's NaN cases: a zero centre, or a zero neighbour of a weak
+    // centre, give output 0 and a failed edge test.
+    bool nan_case = mag2_c <= 0.0f;
+    float sum_w = kGaussCentre, sum_a = kGaussCentre * a_c, sum_b = kGaussCentre * b_c;
+    float edge = 0.0f;
+#pragma GCC unroll 8
+    for (int q = 0; q < 8; ++q) {
+      const std::ptrdiff_t n = x + offsets[q];
+      const float a_q = a[n], b_q = b[n];
+      const float mag2_q = a_q * a_q + b_q * b_q;
+      const bool used = mag2_q >= threshold;
+      nan_case = nan_case | (used & (mag2_q <= 0.0f));
+      const float delta = 0.5f - 0.5f * (a_c * a_q + b_c * b_q) * inv_c * inv_norm[n];
+      const float kernel = rangeKernel(sharpness * delta);  // exp(0) = 1 for a weak centre
+      const float weight = used ? gauss[q] * kernel : 0.0f;
+      edge += used ? delta : 0.0f;
+      sum_w += weight;
+      sum_a += weight * a_q;
+      sum_b += weight * b_q;
+    }
+    const float inv_w = 1.0f / sum_w;
+    out_a[x] = nan_case ? 0.0f : sum_a * inv_w;
+    out_b[x] = nan_case ? 0.0f : sum_b * inv_w;
+    const bool ok = (!nan_case) & (edge < kBilateralMaxEdge);
+    pass[x] = ok ? pass[x] : 0.0f;
+  }
 }
 
 }  // namespace
@@ -170,13 +174,24 @@ uint16_t unpackSlot(std::span<const uint8_t> row, int slot) {
   return uint16_t((bits >> (bit % 8)) & 0x7FF);
 }
 
+// Per-frame working planes (device coordinates, row-major), reused.
 struct DepthDecoder::Scratch {
-  std::vector<float> ab = std::vector<float>(6 * kPixels);  // a0 b0 a1 b1 a2 b2 per pixel
-  std::vector<float> mag2 = std::vector<float>(3 * kPixels);
-  std::vector<float> inv_norm = std::vector<float>(3 * kPixels);  // 0 for a zero vector
-  std::vector<float> z = std::vector<float>(kPixels);
-  std::vector<float> ir_sum = std::vector<float>(kPixels);
-  std::vector<uint8_t> edge_pass = std::vector<uint8_t>(kPixels);
+  // Stage 1 per group: a, b and 1/|(a, b)| (0 for a zero vector).
+  std::array<std::vector<float>, 3> a, b, inv_norm;
+  std::vector<float> z, ir_sum;  // raw depth (5.6) and summed amplitude (5.5)
+  std::vector<float> ambiguous;  // 1 where the dealiasing needs gamma (5.5 step 8)
+  std::vector<float> edge_pass;  // bilateral edge test: 1 passed, 0 failed
+  Scratch() {
+    for (int k = 0; k < 3; ++k) {
+      a[k].resize(kPixels);
+      b[k].resize(kPixels);
+      inv_norm[k].resize(kPixels);
+    }
+    z.resize(kPixels);
+    ir_sum.resize(kPixels);
+    ambiguous.resize(kPixels);
+    edge_pass.resize(kPixels);
+  }
 };
 
 DepthDecoder::DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
@@ -200,12 +215,18 @@ DepthDecoder::DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
   for (std::size_t p = 0; p < kPixels; ++p) {
     for (std::size_t k = 0; k < 3; ++k) {
       const double theta = -p0_phase_scale * double(p0.table[k][p]);
-      trig_[6 * p + 2 * k] = float(model::kAbMultiplierPerFrq[k] * std::cos(theta));
-      trig_[6 * p + 2 * k + 1] = float(model::kAbMultiplierPerFrq[k] * std::sin(theta));
+      trig_[2 * k * kPixels + p] = float(model::kAbMultiplierPerFrq[k] * std::cos(theta));
+      trig_[(2 * k + 1) * kPixels + p] = float(model::kAbMultiplierPerFrq[k] * std::sin(theta));
     }
   }
-  for (int x = 0; x < kW; ++x)
+  for (int x = 0; x < kW; ++x) {
     column_bit_[std::size_t(x)] = uint32_t(11 * slotOfColumn(x));
+  }
+  valid_.resize(kPixels);
+  for (std::size_t p = 0; p < kPixels; ++p) {
+    const int x = int(p % kW);
+    valid_[p] = (x > 0 && x < kW - 1 && ztable_[p] > 0.0f) ? 1.0f : 0.0f;  // 4.4, 5.3
+  }
 }
 
 DepthDecoder::~DepthDecoder() = default;
@@ -231,156 +252,174 @@ void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s, DecodedD
   const float cos1 = std::cos(model::kPhaseStepRad[1]), sin1 = std::sin(model::kPhaseStepRad[1]);
   const float cos2 = std::cos(model::kPhaseStepRad[2]), sin2 = std::sin(model::kPhaseStepRad[2]);
   const uint8_t* data = raw.data();
+  float m[9][kW];  // one row of the nine measurements, by device column
+  float row[kW];   // one output row before un-mirroring
 
   // Stage 1 (5.3): nine measurements -> (a, b) per group, and the IR output.
   for (int y = 0; y < kH; ++y) {
     const uint32_t row_bit = uint32_t(streamRowOfOutputRow(y)) * uint32_t(kDepthRowBytes) * 8;
+    for (int i = 0; i < 9; ++i) {
+      const uint8_t* sub = data + std::size_t(i) * kSubImageBytes;
+      for (int x = 0; x < kW; ++x) {
+        const uint32_t bit = row_bit + column_bit_[std::size_t(x)];
+        m[i][x] = lut[(load32(sub + bit / 8) >> (bit % 8)) & 0x7FF];
+      }
+    }
+    const std::size_t base = std::size_t(y) * kW;
+    const float* __restrict valid = &valid_[base];
+    for (int x = 0; x < kW; ++x)
+      row[x] = 0.0f;
+    for (int k = 0; k < 3; ++k) {
+      float* __restrict out_a = &s.a[k][base];
+      float* __restrict out_b = &s.b[k][base];
+      float* __restrict out_inv = &s.inv_norm[k][base];
+      const float* __restrict m0 = m[3 * k];
+      const float* __restrict m1 = m[3 * k + 1];
+      const float* __restrict m2 = m[3 * k + 2];
+      const float* __restrict cos_theta = &trig_[2 * std::size_t(k) * kPixels + base];
+      const float* __restrict sin_theta = &trig_[(2 * std::size_t(k) + 1) * kPixels + base];
+      for (int x = 0; x < kW; ++x) {
+        const bool saturated = (m0[x] == kSaturatedMeasurement) | (m1[x] == kSaturatedMeasurement) |
+                               (m2[x] == kSaturatedMeasurement);
+        const bool use = (valid[x] > 0.0f) & !saturated;
+        const float sum_cos = m0[x] + cos1 * m1[x] + cos2 * m2[x];
+        const float sum_sin = sin1 * m1[x] + sin2 * m2[x];
+        const float c = cos_theta[x], sn = sin_theta[x];
+        const float a = use ? c * sum_cos - sn * sum_sin : 0.0f;
+        const float b = use ? -(sn * sum_cos + c * sum_sin) : 0.0f;
+        const float mag2 = a * a + b * b;
+        const float mag = std::sqrt(mag2);
+        out_a[x] = a;
+        out_b[x] = b;
+        const float inv = 1.0f / std::max(mag, 1e-30f);
+        out_inv[x] = mag2 > 0.0f ? inv : 0.0f;
+        const float amplitude = saturated ? 65535.0f : model::kAbMultiplier * mag;
+        row[x] += valid[x] > 0.0f ? amplitude : 0.0f;
+      }
+    }
     float* ir_row = out.ir.ptr<float>(y);
     for (int x = 0; x < kW; ++x) {
-      const std::size_t p = std::size_t(y) * kW + std::size_t(x);
-      float* ab = &s.ab[6 * p];
-      float ir = 0.0f;
-      if (x == 0 || x == kW - 1 || !(ztable_[p] > 0.0f)) {
-        std::fill_n(ab, 6, 0.0f);
-      } else {
-        const uint32_t bit = row_bit + column_bit_[std::size_t(x)];
-        const uint8_t* sample = data + bit / 8;
-        const uint32_t shift = bit % 8;
-        float m[9];
-        for (std::size_t i = 0; i < 9; ++i) {
-          m[i] = lut[(load32(sample + i * kSubImageBytes) >> shift) & 0x7FF];
-        }
-        const float* trig = &trig_[6 * p];
-        for (int k = 0; k < 3; ++k) {
-          const float m0 = m[3 * k], m1 = m[3 * k + 1], m2 = m[3 * k + 2];
-          if (m0 == kSaturatedMeasurement || m1 == kSaturatedMeasurement ||
-              m2 == kSaturatedMeasurement) {
-            ab[2 * k] = ab[2 * k + 1] = 0.0f;
-            ir += 65535.0f;
-            continue;
-          }
-          const float sum_cos = m0 + cos1 * m1 + cos2 * m2;
-          const float sum_sin = sin1 * m1 + sin2 * m2;
-          const float c = trig[2 * k], sn = trig[2 * k + 1];
-          const float a = c * sum_cos - sn * sum_sin;
-          const float b = -(sn * sum_cos + c * sum_sin);
-          ab[2 * k] = a;
-          ab[2 * k + 1] = b;
-          ir += model::kAbMultiplier * std::sqrt(a * a + b * b);
-        }
-      }
-      ir_row[kW - 1 - x] = std::min(ir * (model::kAbOutputMultiplier / 3.0f), 65535.0f);
-      for (int k = 0; k < 3; ++k) {
-        const float a = ab[2 * k], b = ab[2 * k + 1];
-        const float m2 = a * a + b * b;
-        s.mag2[3 * p + std::size_t(k)] = m2;
-        s.inv_norm[3 * p + std::size_t(k)] = m2 > 0.0f ? 1.0f / std::sqrt(m2) : 0.0f;
-      }
+      ir_row[kW - 1 - x] = std::min(row[x] * (model::kAbOutputMultiplier / 3.0f), 65535.0f);
     }
   }
 
-  // Bilateral filter (5.4) fused with stage 2 (5.5) and phase -> depth (5.6).
-  static const RangeKernel range_kernel;
-  const float gauss[9] = {kGaussCorner, kGaussEdge,   kGaussCorner, kGaussEdge,  kGaussCentre,
-                          kGaussEdge,   kGaussCorner, kGaussEdge,   kGaussCorner};
-  const std::ptrdiff_t offsets[9] = {-kW - 1, -kW, -kW + 1, -1, 0, 1, kW - 1, kW, kW + 1};
+  // Bilateral filter (5.4), stage 2 (5.5) and phase -> depth (5.6), by row.
+  float fa[3][kW], fb[3][kW];
   for (int y = 0; y < kH; ++y) {
-    for (int x = 0; x < kW; ++x) {
-      const std::size_t p = std::size_t(y) * kW + std::size_t(x);
-      float filtered[6];
-      bool pass = true;
-      const bool border = x == 0 || x == kW - 1 || y == 0 || y == kH - 1;
-      if (!options_.bilateral_filter || border) {
-        std::copy_n(&s.ab[6 * p], 6, filtered);
-      } else {
-        for (std::size_t k = 0; k < 3; ++k) {
-          const float mag2_c = s.mag2[3 * p + k];
-          if (!(mag2_c > 0.0f)) {  // libfreenect2's NaN normal: output 0, edge test fails
-            filtered[2 * k] = filtered[2 * k + 1] = 0.0f;
-            pass = false;
-            continue;
-          }
-          const bool weak = mag2_c < kBilateralAbThreshold2;  // pure Gaussian, T = 0
-          const float threshold = weak ? 0.0f : kBilateralAbThreshold2;
-          const float a_c = s.ab[6 * p + 2 * k], b_c = s.ab[6 * p + 2 * k + 1];
-          const float inv_c = s.inv_norm[3 * p + k];
-          float sum_w = 0.0f, sum_a = 0.0f, sum_b = 0.0f, edge = 0.0f;
-          bool nan_case = false;
-          for (int q = 0; q < 9; ++q) {
-            const std::size_t n = std::size_t(std::ptrdiff_t(p) + offsets[q]);
-            const float a_q = s.ab[6 * n + 2 * k], b_q = s.ab[6 * n + 2 * k + 1];
-            float w;
-            if (q == 4) {
-              w = gauss[4];
-            } else {
-              const float mag2_q = s.mag2[3 * n + k];
-              if (!(mag2_q >= threshold))
-                continue;
-              if (!(mag2_q > 0.0f)) {  // zero neighbour of a weak centre: NaN in libfreenect2
-                nan_case = true;
-                break;
-              }
-              const float cosine = (a_c * a_q + b_c * b_q) * inv_c * s.inv_norm[3 * n + k];
-              const float delta = 0.5f * (1.0f - cosine);
-              w = weak ? gauss[q] : gauss[q] * range_kernel(delta);
-              edge += delta;
-            }
-            sum_w += w;
-            sum_a += w * a_q;
-            sum_b += w * b_q;
-          }
-          if (nan_case || !(sum_w > 0.0f)) {
-            filtered[2 * k] = filtered[2 * k + 1] = 0.0f;
-            pass = false;
-            continue;
-          }
-          filtered[2 * k] = sum_a / sum_w;
-          filtered[2 * k + 1] = sum_b / sum_w;
-          if (!(edge < kBilateralMaxEdge))
-            pass = false;
-        }
+    const std::size_t base = std::size_t(y) * kW;
+    float* __restrict pass = &s.edge_pass[base];
+    const bool filter_row = options_.bilateral_filter && y > 0 && y < kH - 1;
+    for (int x = 0; x < kW; ++x)
+      pass[x] = 1;
+    for (int k = 0; k < 3; ++k) {
+      std::copy_n(&s.a[k][base], kW, fa[k]);  // border columns pass through
+      std::copy_n(&s.b[k][base], kW, fb[k]);
+      if (filter_row) {
+        bilateralRow(&s.a[k][base], &s.b[k][base], &s.inv_norm[k][base], fa[k], fb[k], pass);
       }
-      float ir_sum;
-      const float phase = unwrappedPhase(filtered, ir_sum);
-      s.z[p] = model::depthOfPhase(phase, xtable_[p], ztable_[p]);
-      s.ir_sum[p] = ir_sum;
-      s.edge_pass[p] = pass ? 1 : 0;
+    }
+    const float* __restrict xt = &xtable_[base];
+    const float* __restrict zt = &ztable_[base];
+    float* __restrict z_out = &s.z[base];
+    float* __restrict ir_sum_out = &s.ir_sum[base];
+    float* __restrict ambiguous = &s.ambiguous[base];
+    for (int x = 0; x < kW; ++x) {
+      const float amp0 =
+          model::kAbMultiplier * std::sqrt(fa[0][x] * fa[0][x] + fb[0][x] * fb[0][x]);
+      const float amp1 =
+          model::kAbMultiplier * std::sqrt(fa[1][x] * fa[1][x] + fb[1][x] * fb[1][x]);
+      const float amp2 =
+          model::kAbMultiplier * std::sqrt(fa[2][x] * fa[2][x] + fb[2][x] * fb[2][x]);
+      const float ir_sum = amp0 + amp1 + amp2;
+      const bool bright = (std::min(std::min(amp0, amp1), amp2) >= model::kIndividualAbThreshold) &
+                          (ir_sum >= model::kAbThreshold);
+      // 5.5: positions in 0.625 m units modulo 3, 15 and 2, then unwrapping.
+      const float t0 = phaseOf(fb[0][x], fa[0][x]) * (3.0f / kTwoPi);
+      const float t1 = phaseOf(fb[1][x], fa[1][x]) * (15.0f / kTwoPi);
+      const float t2 = phaseOf(fb[2][x], fa[2][x]) * (2.0f / kTwoPi);
+      const float t5 = 3.0f * floorFast((t1 - t0) * 0.333333f + 0.5f) + t0;
+      const float d = std::abs(t5 - t2);
+      const float rho = d - 2.0f * floorFast(d * 0.5f);  // |t5 - t2| mod 2
+      const bool odd = (rho > 0.5f) & (rho < 1.5f);      // one more group-1 period
+      float t6 = odd ? t5 + 15.0f : t5;
+      float t7 = odd ? t1 + 15.0f : t1;
+      const float t8 = 0.5f * (2.0f * floorFast((t6 - t2) * 0.5f + 0.5f) + t2);
+      t6 *= 0.333333f;
+      t7 *= 0.066667f;
+      const float t9 = t6 + t7 + t8;
+      const float t10 = t9 < 0.0f ? 0.0f : 0.333333f * t9;
+      // Consistency: the cycle counts crossed with the unit frequency vector.
+      const float big6 = kTwoPi * t6, big7 = kTwoPi * t7, big8 = kTwoPi * t8;
+      const float e8 = 0.826977f * big7 - 0.110264f * big8;
+      const float e6 = 0.551318f * big8 - 0.826977f * big6;
+      const float e7 = 0.110264f * big6 - 0.551318f * big7;
+      const float norm2 = e6 * e6 + e7 * e7 + e8 * e8;
+      // Below the smallest confidence it always passes, above the largest
+      // never; in between the (rare) pixel is settled below with gamma.
+      const bool between = bright & (norm2 > kMinConfidence2) & (norm2 <= kMaxConfidence2);
+      const float phase = (bright & (norm2 <= kMinConfidence2)) ? t10 : 0.0f;
+      ambiguous[x] = between ? norm2 : 0.0f;
+      z_out[x] = model::depthOfPhase(between ? t10 : phase, xt[x], zt[x]);
+      ir_sum_out[x] = ir_sum;
+    }
+    for (int x = 0; x < kW; ++x) {
+      if (ambiguous[x] > 0.0f) {
+        const float amp_max =
+            model::kAbMultiplier * std::sqrt(std::max({fa[0][x] * fa[0][x] + fb[0][x] * fb[0][x],
+                                                       fa[1][x] * fa[1][x] + fb[1][x] * fb[1][x],
+                                                       fa[2][x] * fa[2][x] + fb[2][x] * fb[2][x]}));
+        if (!confident(amp_max, ambiguous[x]))
+          z_out[x] = 0.0f;
+      }
     }
   }
 
   // Edge-aware filter and range clip (5.7), un-mirrored into the output.
+  constexpr float kInf = std::numeric_limits<float>::infinity();
   for (int y = 0; y < kH; ++y) {
-    float* depth_row = out.depth_mm.ptr<float>(y);
-    for (int x = 0; x < kW; ++x) {
-      const std::size_t p = std::size_t(y) * kW + std::size_t(x);
-      const float z = s.z[p];
-      float result = z;
-      if (options_.edge_aware_filter) {
-        if (z < options_.min_depth_mm || z > options_.max_depth_mm) {
-          result = 0.0f;
-        } else if (x > 0 && x < kW - 1 && y > 0 && y < kH - 1) {
-          float sum = 0.0f, sum2 = 0.0f, z_min = z, z_max = z;
-          for (int q = 0; q < 9; ++q) {
-            const std::size_t n = std::size_t(std::ptrdiff_t(p) + offsets[q]);
-            const float v = s.ir_sum[n];
-            sum += v;
-            sum2 += v * v;
-            if (q != 4 && s.edge_pass[n] && s.z[n] > 0.0f) {
-              z_min = std::min(z_min, s.z[n]);
-              z_max = std::max(z_max, s.z[n]);
-            }
-          }
-          const float sigma = std::sqrt(std::max(0.0f, 9.0f * sum2 - sum * sum)) / 9.0f /
-                              std::max(sum / 9.0f, kEdgeAbAvgMinValue);
-          const float d1 = std::abs(z - z_min), d2 = std::abs(z - z_max);
-          const float d_avg = 0.5f * (d1 + d2), d_max = std::max(d1, d2);
-          const bool reject = z > 0.0f && sigma >= kEdgeAbStdDevThreshold && d1 > kEdgeCloseDelta &&
-                              d2 > kEdgeFarDelta && d_max > kEdgeMaxDelta && d_avg > kEdgeAvgDelta;
-          result = (!reject && s.edge_pass[p]) ? z : 0.0f;
-        }
+    const std::size_t base = std::size_t(y) * kW;
+    const float* __restrict z = &s.z[base];
+    if (!options_.edge_aware_filter) {
+      std::copy_n(z, kW, row);
+    } else if (y == 0 || y == kH - 1) {
+      for (int x = 0; x < kW; ++x) {
+        row[x] = ((z[x] < options_.min_depth_mm) | (z[x] > options_.max_depth_mm)) ? 0.0f : z[x];
       }
-      depth_row[kW - 1 - x] = result;
+    } else {
+      const float* __restrict ir = &s.ir_sum[base];
+      const float* __restrict pass = &s.edge_pass[base];
+      constexpr std::ptrdiff_t w = kW;
+      constexpr std::ptrdiff_t offsets[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
+      for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
+        const float zc = z[x];
+        float sum = ir[x], sum2 = ir[x] * ir[x], z_min = zc, z_max = zc;
+        for (int q = 0; q < 8; ++q) {
+          const std::ptrdiff_t n = x + offsets[q];
+          sum += ir[n];
+          sum2 += ir[n] * ir[n];
+          const bool usable = (pass[n] > 0.0f) & (z[n] > 0.0f);  // the edge-tested depth > 0
+          z_min = std::min(z_min, usable ? z[n] : kInf);
+          z_max = std::max(z_max, usable ? z[n] : -kInf);
+        }
+        const float sigma = std::sqrt(std::max(0.0f, 9.0f * sum2 - sum * sum)) / 9.0f /
+                            std::max(sum / 9.0f, kEdgeAbAvgMinValue);
+        const float d1 = std::abs(zc - z_min), d2 = std::abs(zc - z_max);
+        const float d_avg = 0.5f * (d1 + d2), d_max = std::max(d1, d2);
+        const bool reject = (zc > 0.0f) & (sigma >= kEdgeAbStdDevThreshold) &
+                            (d1 > kEdgeCloseDelta) & (d2 > kEdgeFarDelta) &
+                            (d_max > kEdgeMaxDelta) & (d_avg > kEdgeAvgDelta);
+        const bool in_range = (zc >= options_.min_depth_mm) & (zc <= options_.max_depth_mm);
+        row[x] = (in_range & !reject & (pass[x] > 0.0f)) ? zc : 0.0f;
+      }
+      // Border columns: range clip only (both are always 0 anyway).
+      row[0] = (z[0] < options_.min_depth_mm || z[0] > options_.max_depth_mm) ? 0.0f : z[0];
+      row[kW - 1] = (z[kW - 1] < options_.min_depth_mm || z[kW - 1] > options_.max_depth_mm)
+                        ? 0.0f
+                        : z[kW - 1];
     }
+    float* depth_row = out.depth_mm.ptr<float>(y);
+    for (int x = 0; x < kW; ++x)
+      depth_row[kW - 1 - x] = row[x];
   }
 }
 

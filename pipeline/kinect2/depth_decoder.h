@@ -88,9 +88,10 @@ class DepthDecoder {
   DepthDecoderOptions options_;
   int unconverged_ = 0;
   std::vector<float> xtable_, ztable_;  // device column, output row; row-major
-  // Per pixel and group k: gain * cos(theta_k), gain * sin(theta_k) (5.1),
-  // six floats a pixel; theta_k is the P0 phase offset.
+  // Six planes: for group k, gain * cos(theta_k) then gain * sin(theta_k)
+  // (5.1), theta_k the P0 phase offset of the pixel.
   std::vector<float> trig_;
+  std::vector<float> valid_;  // 1 where a pixel is decoded (not columns 0, 511; z table > 0)
   std::array<uint32_t, kDepthWidth> column_bit_;  // bit of device column x within a stream row
   // Reused between frames; a concurrent decode() allocates its own.
   mutable std::mutex scratch_mutex_;

@@ -30,15 +30,15 @@ XZTables computeXZTables(const DepthCameraParams& params);
 
 // 5.6: unwrapped phase (in units of 2083.333 mm) -> depth in mm, with the
 // emitter-offset correction.
+// Branch-free so that the decoder's loop vectorises.
 inline float depthOfPhase(float phase, float xtable, float ztable) {
   const float z_lin = ztable * phase;
   const float d = 2.0f * kUnambiguousDistMm * phase;
-  if (!(z_lin > 0.0f) || !(d > 0.0f)) {
-    return z_lin;
-  }
-  const float kappa = xtable * kEmitterTerm / (d * d * 8192.0f);
+  const float d2 = d * d > 1e-30f ? d * d : 1e-30f;
+  const float kappa = xtable * kEmitterTerm / (d2 * 8192.0f);
   const float z_fit = z_lin / (1.0f - z_lin * kappa);
-  return z_fit < 0.0f ? 0.0f : z_fit;
+  const bool fit = (z_lin > 0.0f) & (d > 0.0f);
+  return fit ? (z_fit < 0.0f ? 0.0f : z_fit) : z_lin;
 }
 
 }  // namespace lenslet::kinect2::model

@@ -210,7 +210,7 @@ TEST_P(Kinect2DecodeRoundTrip, DecodedDepthMatchesTheEncodedScene) {
               0.01 * scene.amplitude.at<float>(100, 100));
 }
 
-INSTANTIATE_TEST_SUITE_P(FiltersOffAndOn, Kinect2DecodeRoundTrip, ::testing::Bool());
+INSTANTIATE_TEST_SUITE_P(Kinect2DecodeFiltersOffAndOn, Kinect2DecodeRoundTrip, ::testing::Bool());
 
 // A wall at 2500 mm (amplitude 800) with a box at 1600 mm (amplitude 2000)
 // over columns 200..299, and one column of flying pixels at 2050 mm
