@@ -39,16 +39,16 @@ constexpr float kEdgeAvgDelta = 0.0f;
 
 // The bilateral range kernel exp(-1.442695 * E * delta), delta in [0, 1],
 // without a libm call so that the loop vectorises: 2^t = 2^i * 2^f with
-// 2^f = sqrt(2) * e^((f - 1/2) ln 2) from its Taylor series to degree 5
-// (relative error < 3e-6). 24 exp() a pixel would otherwise cost more than
-// the rest of the decoder.
-inline float rangeKernel(float delta) {
+// 2^f = sqrt(2) * e^((f - 1/2) ln 2) from its Taylor series to degree 4
+// (relative error < 5e-5, ample for filter weights). 24 exp() a pixel would otherwise cost more
+// than the rest of the decoder.
+[[gnu::always_inline]] inline float rangeKernel(float delta) {
   constexpr float kScale = -1.442695f * kBilateralExp * 1.44269504f;  // to a power of two
-  const float t = kScale * std::clamp(delta, 0.0f, 1.0f) + 12.0f;     // in [1.5, 12]
+  const float clamped = delta < 0.0f ? 0.0f : (delta > 1.0f ? 1.0f : delta);
+  const float t = kScale * clamped + 12.0f;  // in [1.5, 12]
   const int i = int(t);
   const float x = (t - float(i) - 0.5f) * 0.69314718f;
-  const float e =
-      1.0f + x * (1.0f + x * (0.5f + x * (1.0f / 6 + x * (1.0f / 24 + x * (1.0f / 120)))));
+  const float e = 1.0f + x * (1.0f + x * (0.5f + x * (1.0f / 6 + x * (1.0f / 24))));
   const float power = std::bit_cast<float>((i - 12 + 127) << 23);
   return 1.41421356f * e * power;
 }
@@ -103,43 +103,76 @@ inline bool confident(float amp_max, float norm2) {
   return gamma * gamma >= norm2;
 }
 
-// One row of the bilateral filter (5.4) for one group, interior columns
-// 1..510. Planes a, b, inv_norm hold rows y-1, y, y+1 at offsets -w, 0, +w.
-// Writes the filtered (a, b) and clears pass[x] where the edge test fails.
-// Branch-free (bitwise &, | on the conditions) so that GCC vectorises it.
-void bilateralRow(const float* __restrict a, const float* __restrict b,
-                  const float* __restrict inv_norm, float* __restrict out_a,
-                  float* __restrict out_b, float* __restrict pass) {
+// The range-kernel terms between a pixel and its neighbours are symmetric,
+// so each pair is evaluated once: for the pixels of one row, with the
+// neighbour to the east and the three below (SW, S, SE).
+enum PairDirection { kEast, kSouthWest, kSouth, kSouthEast };
+struct PairRow {
+  float delta[4][kW];   // (1 - n_p . n_q) / 2
+  float kernel[4][kW];  // exp(-1.442695 * E * delta)
+};
+
+// a, b, inv_norm point at row r of their planes; r + 1 must exist.
+void pairRow(const float* __restrict a, const float* __restrict b, const float* __restrict inv_norm,
+             PairRow& out) {
   constexpr std::ptrdiff_t w = kW;
-  constexpr std::ptrdiff_t offsets[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
-  constexpr float gauss[8] = {kGaussCorner, kGaussEdge,   kGaussCorner, kGaussEdge,
-                              kGaussEdge,   kGaussCorner, kGaussEdge,   kGaussCorner};
+  const auto pair = [&](PairDirection direction, std::ptrdiff_t from, std::ptrdiff_t to,
+                        std::ptrdiff_t offset) {
+    float* __restrict delta = out.delta[direction];
+    float* __restrict kernel = out.kernel[direction];
+    for (std::ptrdiff_t x = from; x < to; ++x) {
+      const std::ptrdiff_t n = x + offset;
+      const float d = 0.5f - 0.5f * (a[x] * a[n] + b[x] * b[n]) * inv_norm[x] * inv_norm[n];
+      delta[x] = d;
+      kernel[x] = rangeKernel(d);
+    }
+  };
+  pair(kEast, 0, kW - 1, 1);
+  pair(kSouthWest, 1, kW, w - 1);
+  pair(kSouth, 0, kW, w);
+  pair(kSouthEast, 0, kW - 1, w + 1);
+}
+
+// One row of the bilateral filter (5.4) for one group, interior columns
+// 1..510. Planes a, b hold rows y-1, y, y+1 at offsets -w, 0, +w; above and
+// here are the pair terms of rows y-1 and y. Writes the filtered (a, b) and
+// clears pass[x] where the edge test fails. Branch-free (bitwise &, | on the
+// conditions) so that GCC vectorises it.
+void bilateralRow(const float* __restrict a, const float* __restrict b, const PairRow& above,
+                  const PairRow& here, float* __restrict out_a, float* __restrict out_b,
+                  float* __restrict pass) {
+  constexpr std::ptrdiff_t w = kW;
   for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
-    const float a_c = a[x], b_c = b[x], inv_c = inv_norm[x];
+    const float a_c = a[x], b_c = b[x];
     const float mag2_c = a_c * a_c + b_c * b_c;
     const bool weak = mag2_c < kBilateralAbThreshold2;  // pure Gaussian average, T = 0
     const float threshold = weak ? 0.0f : kBilateralAbThreshold2;
-    const float sharpness = weak ? 0.0f : 1.0f;
     // libfreenect2's NaN cases: a zero centre, or a zero neighbour of a weak
     // centre, give output 0 and a failed edge test.
     bool nan_case = mag2_c <= 0.0f;
     float sum_w = kGaussCentre, sum_a = kGaussCentre * a_c, sum_b = kGaussCentre * b_c;
     float edge = 0.0f;
-#pragma GCC unroll 8
-    for (int q = 0; q < 8; ++q) {
-      const std::ptrdiff_t n = x + offsets[q];
+    const auto neighbour = [&](std::ptrdiff_t n, float delta, float kernel, float gauss) {
       const float a_q = a[n], b_q = b[n];
       const float mag2_q = a_q * a_q + b_q * b_q;
       const bool used = mag2_q >= threshold;
       nan_case = nan_case | (used & (mag2_q <= 0.0f));
-      const float delta = 0.5f - 0.5f * (a_c * a_q + b_c * b_q) * inv_c * inv_norm[n];
-      const float kernel = rangeKernel(sharpness * delta);  // exp(0) = 1 for a weak centre
-      const float weight = used ? gauss[q] * kernel : 0.0f;
+      const float weight = used ? gauss * (weak ? 1.0f : kernel) : 0.0f;
       edge += used ? delta : 0.0f;
       sum_w += weight;
       sum_a += weight * a_q;
       sum_b += weight * b_q;
-    }
+    };
+    neighbour(x - w - 1, above.delta[kSouthEast][x - 1], above.kernel[kSouthEast][x - 1],
+              kGaussCorner);
+    neighbour(x - w, above.delta[kSouth][x], above.kernel[kSouth][x], kGaussEdge);
+    neighbour(x - w + 1, above.delta[kSouthWest][x + 1], above.kernel[kSouthWest][x + 1],
+              kGaussCorner);
+    neighbour(x - 1, here.delta[kEast][x - 1], here.kernel[kEast][x - 1], kGaussEdge);
+    neighbour(x + 1, here.delta[kEast][x], here.kernel[kEast][x], kGaussEdge);
+    neighbour(x + w - 1, here.delta[kSouthWest][x], here.kernel[kSouthWest][x], kGaussCorner);
+    neighbour(x + w, here.delta[kSouth][x], here.kernel[kSouth][x], kGaussEdge);
+    neighbour(x + w + 1, here.delta[kSouthEast][x], here.kernel[kSouthEast][x], kGaussCorner);
     const float inv_w = 1.0f / sum_w;
     out_a[x] = nan_case ? 0.0f : sum_a * inv_w;
     out_b[x] = nan_case ? 0.0f : sum_b * inv_w;
@@ -181,6 +214,8 @@ struct DepthDecoder::Scratch {
   std::vector<float> z, ir_sum;  // raw depth (5.6) and summed amplitude (5.5)
   std::vector<float> ambiguous;  // 1 where the dealiasing needs gamma (5.5 step 8)
   std::vector<float> edge_pass;  // bilateral edge test: 1 passed, 0 failed
+  // Per group: the pair terms of the previous and the current row.
+  std::array<std::array<PairRow, 2>, 3> pairs;
   Scratch() {
     for (int k = 0; k < 3; ++k) {
       a[k].resize(kPixels);
@@ -315,7 +350,14 @@ void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s, DecodedD
       std::copy_n(&s.a[k][base], kW, fa[k]);  // border columns pass through
       std::copy_n(&s.b[k][base], kW, fb[k]);
       if (filter_row) {
-        bilateralRow(&s.a[k][base], &s.b[k][base], &s.inv_norm[k][base], fa[k], fb[k], pass);
+        // Pair terms of row y (and, at the first row, of row 0), rolling.
+        PairRow& above = s.pairs[k][std::size_t(y - 1) % 2];
+        PairRow& here = s.pairs[k][std::size_t(y) % 2];
+        if (y == 1) {
+          pairRow(&s.a[k][0], &s.b[k][0], &s.inv_norm[k][0], above);
+        }
+        pairRow(&s.a[k][base], &s.b[k][base], &s.inv_norm[k][base], here);
+        bilateralRow(&s.a[k][base], &s.b[k][base], above, here, fa[k], fb[k], pass);
       }
     }
     const float* __restrict xt = &xtable_[base];
