@@ -11,6 +11,15 @@
 
 #include "pipeline/kinect2/depth_model.h"
 
+// x86-64: the decoder is also compiled for AVX2 + FMA (x86-64-v3) and the
+// loader picks that version where the CPU has it (GCC function
+// multi-versioning); the default version is plain SSE2.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define LENSLET_DECODE_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define LENSLET_DECODE_CLONES
+#endif
+
 namespace lenslet::kinect2 {
 namespace {
 
@@ -113,8 +122,8 @@ struct PairRow {
 };
 
 // a, b, inv_norm point at row r of their planes; r + 1 must exist.
-void pairRow(const float* __restrict a, const float* __restrict b, const float* __restrict inv_norm,
-             PairRow& out) {
+[[gnu::always_inline]] inline void pairRow(const float* __restrict a, const float* __restrict b,
+                                           const float* __restrict inv_norm, PairRow& out) {
   constexpr std::ptrdiff_t w = kW;
   const auto pair = [&](PairDirection direction, std::ptrdiff_t from, std::ptrdiff_t to,
                         std::ptrdiff_t offset) {
@@ -138,9 +147,10 @@ void pairRow(const float* __restrict a, const float* __restrict b, const float* 
 // here are the pair terms of rows y-1 and y. Writes the filtered (a, b) and
 // clears pass[x] where the edge test fails. Branch-free (bitwise &, | on the
 // conditions) so that GCC vectorises it.
-void bilateralRow(const float* __restrict a, const float* __restrict b, const PairRow& above,
-                  const PairRow& here, float* __restrict out_a, float* __restrict out_b,
-                  float* __restrict pass) {
+[[gnu::always_inline]] inline void bilateralRow(const float* __restrict a,
+                                                const float* __restrict b, const PairRow& above,
+                                                const PairRow& here, float* __restrict out_a,
+                                                float* __restrict out_b, float* __restrict pass) {
   constexpr std::ptrdiff_t w = kW;
   for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
     const float a_c = a[x], b_c = b[x];
@@ -282,7 +292,8 @@ DecodedDepth DepthDecoder::decode(std::span<const uint8_t> raw_frame) const {
   return out;
 }
 
-void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s, DecodedDepth& out) const {
+LENSLET_DECODE_CLONES void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s,
+                                                    DecodedDepth& out) const {
   const std::array<float, 2048>& lut = measurementTable();
   const float cos1 = std::cos(model::kPhaseStepRad[1]), sin1 = std::sin(model::kPhaseStepRad[1]);
   const float cos2 = std::cos(model::kPhaseStepRad[2]), sin2 = std::sin(model::kPhaseStepRad[2]);
