@@ -63,46 +63,63 @@ uint64_t splitmix64(uint64_t& state) {
 
 }  // namespace
 
-std::vector<uint8_t> encodeRawDepth(const cv::Mat& depth_mm, const cv::Mat& amplitude,
-                                    const DepthCameraParams& params, const P0Tables& p0) {
+RawDepthEncoder::RawDepthEncoder(const DepthCameraParams& params, const P0Tables& p0) {
+  for (const auto& table : p0.table) {
+    if (table.size() != kPixels)
+      throw std::invalid_argument("RawDepthEncoder: P0 table size");
+  }
+  model::XZTables xz = model::computeXZTables(params);
+  xtable_ = std::move(xz.x);
+  ztable_ = std::move(xz.z);
+  for (std::size_t k = 0; k < 3; ++k) {
+    theta_[k].resize(kPixels);
+    for (std::size_t p = 0; p < kPixels; ++p) {
+      theta_[k][p] = -kP0PhaseScaleLibfreenect2 * double(p0.table[k][p]);
+    }
+  }
+}
+
+std::vector<uint8_t> RawDepthEncoder::encode(const cv::Mat& depth_mm,
+                                             const cv::Mat& amplitude) const {
   if (depth_mm.type() != CV_32FC1 || amplitude.type() != CV_32FC1 || depth_mm.rows != kH ||
       depth_mm.cols != kW || amplitude.size() != depth_mm.size()) {
     throw std::invalid_argument("encodeRawDepth: depth and amplitude must be 424x512 CV_32FC1");
   }
-  for (const auto& table : p0.table) {
-    if (table.size() != kPixels)
-      throw std::invalid_argument("encodeRawDepth: P0 table size");
-  }
-  const model::XZTables xz = model::computeXZTables(params);
   // The decoder's unwrapped phase t10 is 0.333333 * (0.333333 + 0.066667 +
   // 0.5) * d for a distance of d units of 625 mm; invert its own constants.
   const double phase_per_unit = 0.333333f * (0.333333f + 0.066667f + 0.5f);
   const double periods[3] = {3.0, 15.0, 2.0};  // in 625 mm units, per group
+  double step_cos[3], step_sin[3];
+  for (int j = 0; j < 3; ++j) {
+    step_cos[j] = std::cos(double(model::kPhaseStepRad[j]));
+    step_sin[j] = std::sin(double(model::kPhaseStepRad[j]));
+  }
 
   std::vector<uint8_t> raw(kRawDepthFrameBytes, 0);
   for (int y = 0; y < kH; ++y) {
     const std::size_t row_offset = std::size_t(streamRowOfOutputRow(y)) * kDepthRowBytes;
+    const float* depth_row = depth_mm.ptr<float>(y);
+    const float* amplitude_row = amplitude.ptr<float>(y);
     for (int x = 1; x < kW - 1; ++x) {  // device columns 0 and 511 are never decoded
       const std::size_t p = std::size_t(y) * kW + std::size_t(x);
-      const float z = depth_mm.at<float>(y, kW - 1 - x);  // the device image is mirrored
-      const float ir = amplitude.at<float>(y, kW - 1 - x);
+      const float z = depth_row[kW - 1 - x];  // the device image is mirrored
+      const float ir = amplitude_row[kW - 1 - x];
       const int slot = slotOfColumn(x);
-      if (!(z > 0.0f) || !(ir > 0.0f) || !(xz.z[p] > 0.0f)) {
+      if (!(z > 0.0f) || !(ir > 0.0f) || !(ztable_[p] > 0.0f)) {
         continue;  // zero measurements: no amplitude, invalid
       }
-      const double phase = phaseOfDepth(z, xz.x[p], xz.z[p]);
-      const double units = phase / phase_per_unit;
-      for (int k = 0; k < 3; ++k) {
-        const double psi = kTwoPi * fractionalPart(units / periods[k]);
-        const double theta = -kP0PhaseScaleLibfreenect2 * double(p0.table[std::size_t(k)][p]);
+      const double units = phaseOfDepth(z, xtable_[p], ztable_[p]) / phase_per_unit;
+      for (std::size_t k = 0; k < 3; ++k) {
         // Decoded (a, b) = 1.5 * gain * M * (cos, sin)(alpha - theta), and
         // amplitude = ab_multiplier * |(a, b)|; the IR output is 16x the mean.
+        const double psi = kTwoPi * fractionalPart(units / periods[k]);
         const double magnitude = double(ir) / model::kAbOutputMultiplier /
                                  (model::kAbMultiplier * 1.5 * model::kAbMultiplierPerFrq[k]);
-        const double alpha = psi + theta;
-        for (int j = 0; j < 3; ++j) {
-          const double m = magnitude * std::cos(alpha + double(model::kPhaseStepRad[j]));
-          packSlot(raw.data() + std::size_t(3 * k + j) * kSubImageBytes + row_offset, slot,
+        const double alpha = psi + theta_[k][p];
+        const double c = magnitude * std::cos(alpha), s = magnitude * std::sin(alpha);
+        for (std::size_t j = 0; j < 3; ++j) {
+          const double m = c * step_cos[j] - s * step_sin[j];  // M cos(alpha + phi_j)
+          packSlot(raw.data() + (3 * k + j) * kSubImageBytes + row_offset, slot,
                    codeOfMeasurement(m));
         }
       }
@@ -111,6 +128,11 @@ std::vector<uint8_t> encodeRawDepth(const cv::Mat& depth_mm, const cv::Mat& ampl
     }
   }
   return raw;
+}
+
+std::vector<uint8_t> encodeRawDepth(const cv::Mat& depth_mm, const cv::Mat& amplitude,
+                                    const DepthCameraParams& params, const P0Tables& p0) {
+  return RawDepthEncoder(params, p0).encode(depth_mm, amplitude);
 }
 
 P0Tables syntheticP0Tables(uint64_t seed) {

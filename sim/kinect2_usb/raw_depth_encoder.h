@@ -11,6 +11,7 @@
 // measurement (the decoder ignores it). A depth <= 0 gives a zero-amplitude
 // (invalid) pixel.
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -20,8 +21,20 @@
 
 namespace lenslet::kinect2 {
 
-// depth_mm / amplitude: un-mirrored 424x512 CV_32FC1; amplitude is in the
-// decoder's IR units (0..65535, as DecodedDepth::ir). Returns
+// Holds the per-pixel tables (x/z tables, P0 phases) between frames.
+class RawDepthEncoder {
+ public:
+  RawDepthEncoder(const DepthCameraParams& params, const P0Tables& p0);
+  // As encodeRawDepth below.
+  std::vector<uint8_t> encode(const cv::Mat& depth_mm, const cv::Mat& amplitude) const;
+
+ private:
+  std::vector<float> xtable_, ztable_;
+  std::array<std::vector<double>, 3> theta_;  // P0 phase offset per group and pixel
+};
+
+// One frame without keeping the tables. depth_mm / amplitude: un-mirrored 424x512 CV_32FC1;
+// amplitude is in the decoder's IR units (0..65535, as DecodedDepth::ir). Returns
 // kRawDepthFrameBytes as the device sends them (footers left out).
 std::vector<uint8_t> encodeRawDepth(const cv::Mat& depth_mm, const cv::Mat& amplitude,
                                     const DepthCameraParams& params, const P0Tables& p0);
