@@ -273,6 +273,32 @@ TEST(Kinect2DecodeFilters, RangeClipOnlyWithTheEdgeFilter) {
   EXPECT_NEAR(unclipped.depth_mm.at<float>(200, 200), 5000.0f, 50.0f);
 }
 
+// Writes an 11-bit code at storage slot `slot` of stream row `stream_row` of
+// sub-image `sub`, bit by bit (independent of the encoder's packing).
+void putCode(std::vector<uint8_t>& raw, int sub, int stream_row, int slot, uint16_t code) {
+  const std::size_t bit = std::size_t(sub) * kSubImageBytes * 8 +
+                          std::size_t(stream_row) * kDepthRowBytes * 8 + 11 * std::size_t(slot);
+  for (std::size_t i = 0; i < 11; ++i) {
+    const std::size_t b = bit + i;
+    const uint8_t mask = uint8_t(1u << (b % 8));
+    raw[b / 8] = ((code >> i) & 1) ? uint8_t(raw[b / 8] | mask) : uint8_t(raw[b / 8] & ~mask);
+  }
+}
+
+TEST(Kinect2DecodeUnpack, OneSampleLandsOnItsUnmirroredPixel) {
+  // Code 100 in sub-image 0 at device column 5 (slot 1 + 128 = 129) of
+  // stream row 335, which holds output row 635 - 335 = 300. Group 0 then has
+  // |(a, b)| = 1.322581 * 100 whatever its P0 offset, so IR =
+  // 16 / 3 * 0.6666667 * 132.2581 = 470.25 at output column 511 - 5 = 506.
+  std::vector<uint8_t> raw(kRawDepthFrameBytes, 0);
+  putCode(raw, 0, 335, 129, 100);
+  const DepthDecoder decoder(typicalDepthCameraParams(), syntheticP0Tables(2), {false, false});
+  const DecodedDepth out = decoder.decode(raw);
+  EXPECT_NEAR(out.ir.at<float>(300, 506), 470.25f, 0.01f);
+  EXPECT_EQ(cv::countNonZero(out.ir), 1);
+  EXPECT_EQ(cv::countNonZero(out.depth_mm), 0);  // one group alone has no valid phase
+}
+
 TEST(Kinect2DecodeFaults, SaturatedSampleGivesFullIrAndNoDepth) {
   const DepthCameraParams params = typicalDepthCameraParams();
   const P0Tables p0 = syntheticP0Tables(9);
@@ -281,14 +307,7 @@ TEST(Kinect2DecodeFaults, SaturatedSampleGivesFullIrAndNoDepth) {
   // Output pixel (y 300, x 100) is device column 411; write code 1024 into
   // sub-image 4 (group 1) at its slot.
   const int y = 300, device_x = kW - 1 - 100;
-  const std::size_t bit = std::size_t(streamRowOfOutputRow(y)) * kDepthRowBytes * 8 +
-                          11 * std::size_t(slotOfColumn(device_x));
-  uint8_t* sub = raw.data() + 4 * kSubImageBytes;
-  for (std::size_t i = 0; i < 11; ++i) {
-    const std::size_t b = bit + i;
-    const bool one = (1024 >> i) & 1;
-    sub[b / 8] = uint8_t(one ? (sub[b / 8] | (1 << (b % 8))) : (sub[b / 8] & ~(1 << (b % 8))));
-  }
+  putCode(raw, 4, streamRowOfOutputRow(y), slotOfColumn(device_x), 1024);
   DepthDecoderOptions off{false, false};
   const DecodedDepth out = DepthDecoder(params, p0, off).decode(raw);
   EXPECT_EQ(out.ir.at<float>(y, 100), 65535.0f);
