@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -211,6 +212,42 @@ TEST_P(Kinect2DecodeRoundTrip, DecodedDepthMatchesTheEncodedScene) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinect2DecodeFiltersOffAndOn, Kinect2DecodeRoundTrip, ::testing::Bool());
+
+// The IR intrinsics of a real unit (iai_kinect2 calibration), with non-zero
+// tangential terms: the undistortion converges everywhere and the round trip
+// holds with them too.
+TEST(Kinect2DecodeRealCalibration, RoundTripWithARealUnitsIntrinsics) {
+  const std::string path =
+      std::string(LENSLET_SHARED_DATA_DIR) + "/rgbd/kinect2-calib/196605135147/calib_ir.yaml";
+  cv::FileStorage file(path, cv::FileStorage::READ);
+  if (!file.isOpened())
+    GTEST_SKIP() << "no " << path;
+  cv::Mat k, dist;
+  file["cameraMatrix"] >> k;
+  file["distortionCoefficients"] >> dist;
+  ASSERT_EQ(k.total(), 9u);
+  ASSERT_EQ(dist.total(), 5u);
+  DepthCameraParams params{};
+  params.fx = float(k.at<double>(0, 0));
+  params.fy = float(k.at<double>(1, 1));
+  params.cx = float(k.at<double>(0, 2));
+  params.cy = float(k.at<double>(1, 2));
+  params.k1 = float(dist.at<double>(0));
+  params.k2 = float(dist.at<double>(1));
+  params.p1 = float(dist.at<double>(2));
+  params.p2 = float(dist.at<double>(3));
+  params.k3 = float(dist.at<double>(4));
+  ASSERT_NE(params.p1, 0.0f);
+
+  const P0Tables p0 = syntheticP0Tables(21);
+  const Scene scene = planeAndBox();
+  const DepthDecoder decoder(params, p0);
+  EXPECT_EQ(decoder.unconvergedPixels(), 0);
+  const DecodedDepth out = decoder.decode(encodeRawDepth(scene.depth, scene.amplitude, params, p0));
+  const Accuracy accuracy = compare(out.depth_mm, scene.depth);
+  EXPECT_LT(accuracy.max_relative_error, 0.01);
+  EXPECT_GE(accuracy.valid_fraction, 0.95);
+}
 
 // A wall at 2500 mm (amplitude 800) with a box at 1600 mm (amplitude 2000)
 // over columns 200..299, and one column of flying pixels at 2050 mm
