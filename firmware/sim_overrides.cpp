@@ -21,6 +21,25 @@ void setIfAbsent(toml::table& t, std::string_view key, auto value) {
   }
 }
 
+// --scene NAME: a path as given, else a scene file shipped with Lenslet
+// (sim/scenes/NAME.toml, installed or in the source tree), else a built-in
+// scene's name, which the simulated Kinect v2 resolves itself.
+std::string resolveScene(const std::string& scene) {
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(scene, ec)) {
+    return std::filesystem::absolute(scene).string();
+  }
+  for (const std::filesystem::path& dir :
+       {std::filesystem::path(LENSLET_DATA_DIR) / "scenes",
+        std::filesystem::path(LENSLET_SOURCE_DIR) / "sim" / "scenes"}) {
+    const auto file = dir / (scene + ".toml");
+    if (std::filesystem::is_regular_file(file, ec)) {
+      return file.string();
+    }
+  }
+  return scene;
+}
+
 }  // namespace
 
 Result<UnitConfig> applySimOverrides(UnitConfig config, const SimOverrides& sim) {
@@ -31,9 +50,8 @@ Result<UnitConfig> applySimOverrides(UnitConfig config, const SimOverrides& sim)
   if (!camera_sim.contains("generator") || sim.scene) {
     camera_sim.insert_or_assign("generator", "kinect2");
     toml::table& kinect = subTable(camera_sim, "kinect2");
-    kinect.insert_or_assign("scene", sim.scene.value_or(kinect.contains("scene")
-                                                            ? kinect["scene"].value_or("basic")
-                                                            : std::string("basic")));
+    const std::string configured = kinect["scene"].value_or(std::string("basic"));
+    kinect.insert_or_assign("scene", sim.scene ? resolveScene(*sim.scene) : configured);
   }
 
   toml::table& display_sim = subTable(subTable(doc, "display"), "sim");
