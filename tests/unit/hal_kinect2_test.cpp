@@ -1,0 +1,365 @@
+// The Kinect v2 driver against the simulated device at the USB boundary:
+// bring-up order and fields, command retries, stream reassembly and faults.
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "hal/kinect2/color_stream_parser.h"
+#include "hal/kinect2/command_protocol.h"
+#include "hal/kinect2/depth_stream_parser.h"
+#include "hal/kinect2/device_info.h"
+#include "hal/kinect2/kinect2_device.h"
+#include "sim/kinect2_usb/simulated_kinect2_device.h"
+#include "tests/support/kinect2_usb_content.h"
+
+namespace lenslet {
+namespace {
+
+namespace k2 = hal::kinect2;
+using sim::kinect2_usb::Kinect2Content;
+using sim::kinect2_usb::Kinect2Fault;
+using sim::kinect2_usb::Kinect2FaultKind;
+using sim::kinect2_usb::SimulatedKinect2;
+
+k2::Kinect2DeviceOptions fastOptions() {
+  k2::Kinect2DeviceOptions o;
+  o.status_poll_ms = 1;
+  o.depth_transfers = 4;
+  o.color_transfers = 4;
+  return o;
+}
+
+const Kinect2Content& content() {
+  static const Kinect2Content c = test::kinect2TestContent(7);
+  return c;
+}
+
+std::string joined(const std::vector<std::string>& lines) {
+  std::string text;
+  for (const std::string& l : lines) {
+    text += l + "\n";
+  }
+  return text;
+}
+
+template <typename Pred>
+bool waitFor(Pred pred, int timeout_ms = 5000) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (!pred()) {
+    if (std::chrono::steady_clock::now() > end) {
+      return false;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return true;
+}
+
+std::unique_ptr<k2::Kinect2Device> openDevice(SimulatedKinect2& sim) {
+  Result<std::unique_ptr<k2::UsbDevice>> usb = sim.open("");
+  EXPECT_TRUE(usb.ok());
+  Result<std::unique_ptr<k2::Kinect2Device>> device =
+      k2::Kinect2Device::open(std::move(usb).value(), fastOptions());
+  EXPECT_TRUE(device.ok()) << (device ? "" : device.error().message);
+  return device ? std::move(device).value() : nullptr;
+}
+
+// Collects what the stream parsers emit on the device's event thread.
+struct Collector {
+  std::mutex mutex;
+  std::vector<uint32_t> depth_sequences;
+  std::vector<uint32_t> color_sequences;
+  std::vector<uint8_t> last_raw;
+  std::vector<uint8_t> last_jpeg;
+  k2::DepthStreamParser depth{[this](const k2::RawDepthFrame& f) {
+    const std::lock_guard lock(mutex);
+    depth_sequences.push_back(f.sequence);
+    last_raw.assign(f.data.begin(), f.data.end());
+  }};
+  k2::ColorStreamParser color{16384, [this](const k2::ColorJpegFrame& f) {
+                                const std::lock_guard lock(mutex);
+                                color_sequences.push_back(f.footer.sequence);
+                                last_jpeg.assign(f.jpeg.begin(), f.jpeg.end());
+                              }};
+  size_t depthCount() {
+    const std::lock_guard lock(mutex);
+    return depth_sequences.size();
+  }
+  size_t colorCount() {
+    const std::lock_guard lock(mutex);
+    return color_sequences.size();
+  }
+  k2::TransferCallback depthCallback() {
+    return [this](const k2::CompletedTransfer& t) {
+      if (t.status == k2::TransferStatus::Completed) {
+        depth.addTransfer(t);
+      }
+    };
+  }
+  k2::TransferCallback colorCallback() {
+    return [this](const k2::CompletedTransfer& t) {
+      if (t.status == k2::TransferStatus::Completed) {
+        color.addTransfer(t.data);
+      } else {
+        color.reset();
+      }
+    };
+  }
+};
+
+TEST(HalKinect2Protocol, RequestAndCompletionLayouts) {
+  // READ_DATA_PAGE 3 with sequence 5: magic, sequence, max length, id, reserved, param.
+  const std::vector<uint8_t> r = k2::encodeRequest(5, k2::readDataPageCommand(3));
+  const std::vector<uint8_t> expected = {0x09, 0x20, 0x02, 0x06, 5, 0, 0, 0, 0x00, 0x00, 0x1C, 0x00,
+                                         0x22, 0,    0,    0,    0, 0, 0, 0, 3,    0,    0,    0};
+  EXPECT_EQ(r, expected);
+  EXPECT_EQ(k2::encodeRequest(0, k2::setModeCommand(1, 0x00640064, 0, 0)).size(), 36u);
+  EXPECT_EQ(k2::encodeRequest(0, k2::initStreamsCommand()).size(), 20u);
+  const std::vector<uint8_t> c = k2::encodeCompletion(9);
+  EXPECT_TRUE(k2::isCompletion(c));
+  EXPECT_EQ(c[0], 0x00);
+  EXPECT_EQ(c[1], 0xE0);
+  EXPECT_EQ(c[2], 0x6F);
+  EXPECT_EQ(c[3], 0x0A);
+  EXPECT_FALSE(k2::isCompletion(std::span<const uint8_t>(c).first(15)));
+}
+
+TEST(HalKinect2Protocol, DeviceInfoParsing) {
+  // "AB" in UTF-16LE then NUL; the serial keeps the low bytes.
+  std::vector<uint8_t> serial(128, 0);
+  serial[0] = 'A';
+  serial[2] = 'B';
+  serial[3] = 0x00;
+  EXPECT_EQ(k2::parseSerial(serial).value(), "AB");
+  EXPECT_FALSE(k2::parseSerial(std::span<const uint8_t>(serial).first(64)).ok());
+  // Record 3 holds maj_min 0x00040003, revision 3912, build 0 -> "4.3.3912.0".
+  std::vector<uint8_t> fw(512, 0);
+  fw[48] = 0x03;
+  fw[50] = 0x04;
+  fw[52] = 0x48;  // 3912 = 0x0F48
+  fw[53] = 0x0F;
+  Result<std::vector<k2::FirmwareVersion>> records = k2::parseFirmwareVersions(fw);
+  ASSERT_TRUE(records.ok());
+  EXPECT_EQ(records->size(), 32u);
+  EXPECT_EQ(k2::mainFirmwareVersion(*records).value(), "4.3.3912.0");
+  EXPECT_TRUE(k2::statusReady(k2::parseStatus(std::vector<uint8_t>{0x03, 0x26, 0, 0}).value()));
+  EXPECT_FALSE(k2::statusReady(0x400));
+}
+
+TEST(HalKinect2Device, BringUpInTheDocumentedOrder) {
+  SimulatedKinect2 sim(content());
+  std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+  ASSERT_TRUE(device);
+  Collector collector;
+  Result<k2::Kinect2DeviceData> data =
+      device->start(collector.colorCallback(), collector.depthCallback());
+  ASSERT_TRUE(data.ok()) << data.error().message;
+  EXPECT_EQ(data->serial, content().serial);
+  EXPECT_EQ(data->firmware, "4.0.3912.0");
+  EXPECT_EQ(data->firmware_records.front(), content().firmware.front());
+  EXPECT_TRUE(data->ready);
+  EXPECT_EQ(data->depth_params, content().depth_params);
+  EXPECT_EQ(data->p0_tables, content().p0_tables);
+  EXPECT_EQ(data->color_params, content().color_params);
+  EXPECT_TRUE(waitFor([&] { return collector.depthCount() >= 1 && collector.colorCount() >= 1; }));
+  device->stop();
+  device->close();
+  device.reset();
+  EXPECT_TRUE(sim.violations().empty()) << joined(sim.violations());
+  const std::vector<std::string> ops = sim.operations();
+  // Two status polls (ready on the second), then streams only after streaming on.
+  EXPECT_EQ(std::count(ops.begin(), ops.end(), "cmd 16 589824"), 3);
+  const auto on = std::find(ops.begin(), ops.end(), "cmd 2b 1");
+  EXPECT_LT(on - ops.begin(), std::find(ops.begin(), ops.end(), "stream 83") - ops.begin());
+  EXPECT_EQ(ops.back(), "release 1");
+}
+
+TEST(HalKinect2Device, SimulatedDeviceRecordsViolations) {
+  SimulatedKinect2 sim(content());
+  Result<std::unique_ptr<k2::UsbDevice>> usb = sim.open("");
+  ASSERT_TRUE(usb.ok());
+  k2::UsbDevice& d = **usb;
+  ASSERT_TRUE(d.configuration().ok());
+  ASSERT_TRUE(d.claimInterface(1).ok());  // out of order: 0 comes first
+  ASSERT_EQ(sim.violations().size(), 1u);
+  EXPECT_NE(sim.violations()[0].find("expected 'claim 0', got 'claim 1'"), std::string::npos);
+  // A request with a wrong sequence and a wrong max_response_length.
+  std::vector<uint8_t> request = k2::encodeRequest(4, k2::readFirmwareVersionsCommand());
+  request[8] = 0x10;
+  request[9] = 0x00;
+  ASSERT_TRUE(d.bulkWrite(k2::kCommandOutEndpoint, request, 1000).ok());
+  const std::string all = joined(sim.violations());
+  EXPECT_NE(all.find("sequence 4, expected 0"), std::string::npos) << all;
+  EXPECT_NE(all.find("max_response_length 16, expected 512"), std::string::npos) << all;
+}
+
+TEST(HalKinect2Device, CommandThatTimesOutOnceIsRetried) {
+  SimulatedKinect2 sim(content());
+  sim.inject(
+      Kinect2Fault{Kinect2FaultKind::CommandTimeoutOnce, 0, 0, k2::command_id::kReadHardwareInfo});
+  std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+  ASSERT_TRUE(device);
+  Result<k2::Kinect2DeviceData> data = device->start({}, {});
+  ASSERT_TRUE(data.ok()) << data.error().message;
+  EXPECT_EQ(device->commandRetries(), 1);
+  const std::vector<std::string> ops = sim.operations();
+  EXPECT_EQ(std::count(ops.begin(), ops.end(), "cmd 14 (no answer)"), 1);
+  EXPECT_EQ(std::count(ops.begin(), ops.end(), "cmd 14"), 1);
+  device.reset();
+  EXPECT_TRUE(sim.violations().empty()) << joined(sim.violations());
+}
+
+TEST(HalKinect2Device, CommandThatAlwaysTimesOutIsReported) {
+  SimulatedKinect2 sim(content());
+  sim.inject(
+      Kinect2Fault{Kinect2FaultKind::CommandTimeoutAlways, 0, 0, k2::command_id::kReadDataPage});
+  std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+  ASSERT_TRUE(device);
+  Result<k2::Kinect2DeviceData> data = device->start({}, {});
+  ASSERT_FALSE(data.ok());
+  const std::string& m = data.error().message;
+  EXPECT_NE(m.find("045e:02d8 serial 501185143042: command 0x22 READ_DATA_PAGE 1 (serial)"),
+            std::string::npos)
+      << m;
+  EXPECT_NE(m.find("no answer after 3 attempts"), std::string::npos) << m;
+  EXPECT_NE(m.find("bulk IN 0x81: timeout"), std::string::npos) << m;
+  const std::vector<std::string> ops = sim.operations();
+  EXPECT_EQ(std::count(ops.begin(), ops.end(), "cmd 22 1 (no answer)"), 3);
+}
+
+TEST(HalKinect2Streams, DepthReassembledByteExact) {
+  SimulatedKinect2 sim(content());
+  std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+  ASSERT_TRUE(device);
+  Collector collector;
+  ASSERT_TRUE(device->start({}, collector.depthCallback()).ok());
+  ASSERT_TRUE(waitFor([&] { return collector.depthCount() >= 2; }));
+  device->stop();
+  const std::lock_guard lock(collector.mutex);
+  EXPECT_EQ(collector.depth_sequences[0], 0u);
+  EXPECT_EQ(collector.depth_sequences[1], 1u);
+  EXPECT_TRUE(collector.last_raw == content().raw_depth);
+  EXPECT_EQ(collector.depth.stats().incomplete_frames, 0u);
+  EXPECT_EQ(collector.depth.stats().bad_subimages, 0u);
+}
+
+TEST(HalKinect2Streams, LostIsoPacketDropsThatFrameOnly) {
+  for (const int packet : {0, 40, 89}) {  // first, middle, the footer packet of subsequence 9
+    SimulatedKinect2 sim(content());
+    sim.inject(Kinect2Fault{Kinect2FaultKind::DropIsoPacket, 1, packet, 0});
+    std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+    ASSERT_TRUE(device);
+    Collector collector;
+    ASSERT_TRUE(device->start({}, collector.depthCallback()).ok());
+    ASSERT_TRUE(waitFor([&] { return collector.depthCount() >= 3; }));
+    device->stop();
+    const std::lock_guard lock(collector.mutex);
+    EXPECT_EQ(collector.depth_sequences[0], 0u) << packet;
+    EXPECT_EQ(collector.depth_sequences[1], 2u) << packet;
+    EXPECT_EQ(collector.depth_sequences[2], 3u) << packet;
+    EXPECT_EQ(collector.depth.stats().incomplete_frames, 1u) << packet;
+    EXPECT_EQ(collector.depth.stats().lost_packets, 1u) << packet;
+    EXPECT_TRUE(collector.last_raw == content().raw_depth);
+  }
+}
+
+TEST(HalKinect2Streams, DepthSubImageWithBadFooterIsRejected) {
+  // Hand-made: one sub-image whose footer says length 1 instead of 298 496.
+  std::vector<uint32_t> seen;
+  k2::DepthStreamParser parser([&](const k2::RawDepthFrame& f) { seen.push_back(f.sequence); });
+  const std::vector<uint8_t> data(k2::kDepthPacketBytes, 0x11);
+  k2::DepthSubImageFooter footer;
+  footer.length = 1;
+  std::vector<uint8_t> last(k2::kDepthLastPacketBytes - k2::kSubImageFooterBytes, 0x22);
+  const std::vector<uint8_t> fb = k2::encodeDepthFooter(footer);
+  last.insert(last.end(), fb.begin(), fb.end());
+  for (int i = 0; i < 8; ++i) {
+    parser.addPacket(data, k2::TransferStatus::Completed);
+  }
+  parser.addPacket(last, k2::TransferStatus::Completed);
+  EXPECT_EQ(parser.stats().bad_subimages, 1u);
+  // More data than a sub-image without a footer where one belongs.
+  for (int i = 0; i < 9; ++i) {
+    parser.addPacket(data, k2::TransferStatus::Completed);
+  }
+  EXPECT_EQ(parser.stats().oversize, 1u);
+  EXPECT_TRUE(seen.empty());
+}
+
+TEST(HalKinect2Streams, ColourFramesCarryTheJpeg) {
+  SimulatedKinect2 sim(content());
+  std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+  ASSERT_TRUE(device);
+  Collector collector;
+  ASSERT_TRUE(device->start(collector.colorCallback(), {}).ok());
+  ASSERT_TRUE(waitFor([&] { return collector.colorCount() >= 2; }));
+  device->stop();
+  const std::lock_guard lock(collector.mutex);
+  EXPECT_TRUE(collector.last_jpeg == content().jpeg);
+  EXPECT_EQ(collector.color_sequences[0], 0u);
+  EXPECT_EQ(collector.color_sequences[1], 1u);
+}
+
+TEST(HalKinect2Streams, CorruptFooterAndShortTransferAreRejectedAndCounted) {
+  for (const Kinect2FaultKind kind :
+       {Kinect2FaultKind::CorruptColorFooter, Kinect2FaultKind::ShortColorTransfer}) {
+    SimulatedKinect2 sim(content());
+    sim.inject(Kinect2Fault{kind, 1, 0, 0});
+    std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+    ASSERT_TRUE(device);
+    Collector collector;
+    ASSERT_TRUE(device->start(collector.colorCallback(), {}).ok());
+    ASSERT_TRUE(waitFor([&] { return collector.colorCount() >= 3; }));
+    device->stop();
+    const std::lock_guard lock(collector.mutex);
+    EXPECT_EQ(collector.color_sequences, (std::vector<uint32_t>{0, 2, 3}));
+    if (kind == Kinect2FaultKind::CorruptColorFooter) {
+      EXPECT_EQ(collector.color.stats().corrupt_footers, 1u);
+      EXPECT_EQ(collector.color.stats().short_frames, 0u);
+    } else {
+      EXPECT_EQ(collector.color.stats().short_frames, 1u);
+    }
+    EXPECT_TRUE(collector.last_jpeg == content().jpeg);
+  }
+}
+
+TEST(HalKinect2Streams, UnplugCompletesPoolsAndCallsTheHandler) {
+  SimulatedKinect2 sim(content());
+  std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
+  ASSERT_TRUE(device);
+  std::atomic<int> no_device{0};
+  std::atomic<bool> handled{false};
+  std::string reason;
+  device->usb().setDisconnectHandler([&](const std::string& r) {
+    reason = r;
+    handled = true;
+  });
+  ASSERT_TRUE(device
+                  ->start({},
+                          [&](const k2::CompletedTransfer& t) {
+                            if (t.status == k2::TransferStatus::NoDevice) {
+                              ++no_device;
+                            }
+                          })
+                  .ok());
+  ASSERT_TRUE(waitFor([&] { return sim.framesSent() >= 1; }));
+  sim.unplug();
+  ASSERT_TRUE(waitFor([&] { return handled.load(); }));
+  EXPECT_EQ(no_device.load(), 1);
+  EXPECT_NE(reason.find("unplugged"), std::string::npos);
+  EXPECT_TRUE(sim.enumerate().empty());
+  device->markGone();
+  device.reset();
+  sim.replug();
+  EXPECT_EQ(sim.enumerate().size(), 1u);
+}
+
+}  // namespace
+}  // namespace lenslet
