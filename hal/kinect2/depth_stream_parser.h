@@ -20,14 +20,15 @@
 #include <vector>
 
 #include "hal/kinect2/usb_transport.h"
+#include "pipeline/kinect2/raw_depth_layout.h"
 
 namespace lenslet::hal::kinect2 {
 
-// Layout of the raw stream (the same values as pipeline/kinect2/raw_depth_layout.h).
-constexpr size_t kSubImageDataBytes = 298'496;
-constexpr size_t kSubImageFooterBytes = 152;
-constexpr size_t kSubImagesInFrame = 10;
-constexpr size_t kRawFrameBytes = kSubImagesInFrame * kSubImageDataBytes;
+// Layout of the raw stream (pipeline/kinect2/raw_depth_layout.h).
+constexpr size_t kSubImageDataBytes = lenslet::kinect2::kSubImageBytes;
+constexpr size_t kSubImageFooterBytes = lenslet::kinect2::kDepthFooterBytes;
+constexpr size_t kSubImagesInFrame = lenslet::kinect2::kSubImagesPerFrame;
+constexpr size_t kRawFrameBytes = lenslet::kinect2::kRawDepthFrameBytes;
 constexpr size_t kDepthPacketBytes = 33'792;      // a full iso packet (48 rows)
 constexpr size_t kDepthLastPacketBytes = 28'312;  // 40 rows + footer
 constexpr int kDepthPacketsPerSubImage = 9;

@@ -198,6 +198,25 @@ Result<Kinect2DeviceData> Kinect2Device::start(TransferCallback color, TransferC
   return data;
 }
 
+Result<std::string> Kinect2Device::readFirmware() {
+  using namespace usb_request;
+  if (Status s = control(kToInterface, kSetFeature, kFunctionSuspend, kResumeVideo,
+                         "FUNCTION_SUSPEND (resume)");
+      !s) {
+    return s.error();
+  }
+  Result<std::vector<uint8_t>> firmware = run(readFirmwareVersionsCommand());
+  (void)control(kToInterface, kSetFeature, kFunctionSuspend, kSuspendVideo, "FUNCTION_SUSPEND");
+  if (!firmware) {
+    return firmware.error();
+  }
+  Result<std::vector<FirmwareVersion>> records = parseFirmwareVersions(*firmware);
+  if (!records) {
+    return Error{name() + ": " + records.error().message};
+  }
+  return mainFirmwareVersion(*records);
+}
+
 void Kinect2Device::stop() {
   if (!streaming_) {
     return;

@@ -75,6 +75,10 @@ class Kinect2Device {
   // submitted).
   Result<Kinect2DeviceData> start(TransferCallback color, TransferCallback depth);
 
+  // For a probe without streaming: resumes the video function, reads the
+  // firmware table (record 3 as text), suspends the function again.
+  Result<std::string> readFirmware();
+
   // Spec 1.7 stop (no-op if not streaming) and close. After the device has
   // gone (markGone), they only release what is held locally.
   void stop();

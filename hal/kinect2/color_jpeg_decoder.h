@@ -1,0 +1,29 @@
+#pragma once
+// Decodes the Kinect v2's colour JPEGs with libjpeg-turbo to 1920x1080 BGR,
+// un-mirrored (the device's images are mirrored, spec 5.8 and 7).
+
+#include <cstdint>
+#include <span>
+
+#include <opencv2/core/mat.hpp>
+
+#include "pipeline/core/result.h"
+
+namespace lenslet::hal::kinect2 {
+
+class ColorJpegDecoder {
+ public:
+  ColorJpegDecoder();  // throws std::runtime_error if libjpeg-turbo cannot start
+  ~ColorJpegDecoder();
+  ColorJpegDecoder(const ColorJpegDecoder&) = delete;
+  ColorJpegDecoder& operator=(const ColorJpegDecoder&) = delete;
+
+  // CV_8UC3 BGR, flipped left-right; an Error for a damaged JPEG.
+  // Runs on: one thread at a time.
+  Result<cv::Mat> decode(std::span<const uint8_t> jpeg);
+
+ private:
+  void* handle_;  // tjhandle
+};
+
+}  // namespace lenslet::hal::kinect2
