@@ -262,7 +262,7 @@ void Kinect2Camera::supervise(const std::stop_token& stop) {
     bool gone = false;
     {
       std::unique_lock lock(mutex_);
-      if (!wake_.wait(lock, stop, [&] { return lost_; })) {
+      if (!wake_.wait(lock, stop, [&] { return lost_; }) || stop.stop_requested()) {
         return;
       }
       reason = lost_reason_;
@@ -328,7 +328,8 @@ void Kinect2Camera::work(const std::stop_token& stop) {
                std::abs(static_cast<int32_t>(colors_.front().timestamp - raw_timestamp_)) <=
                    tolerance_ticks;
       };
-      if (!wake_.wait(lock, stop, paired)) {
+      // wait() returns the predicate, which may hold although stop was asked.
+      if (!wake_.wait(lock, stop, paired) || stop.stop_requested()) {
         return;
       }
       raw.swap(pending_raw_);

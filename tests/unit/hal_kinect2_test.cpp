@@ -12,11 +12,16 @@
 
 #include <gtest/gtest.h>
 
+#include "hal/clock.h"
+#include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/kinect2/color_stream_parser.h"
 #include "hal/kinect2/command_protocol.h"
 #include "hal/kinect2/depth_stream_parser.h"
 #include "hal/kinect2/device_info.h"
+#include "hal/kinect2/kinect2_camera.h"
 #include "hal/kinect2/kinect2_device.h"
+#include "pipeline/kinect2/device_params.h"
+#include "pipeline/kinect2/registration.h"
 #include "sim/kinect2_usb/simulated_kinect2_device.h"
 #include "tests/support/kinect2_usb_content.h"
 
@@ -359,6 +364,223 @@ TEST(HalKinect2Streams, UnplugCompletesPoolsAndCallsTheHandler) {
   device.reset();
   sim.replug();
   EXPECT_EQ(sim.enumerate().size(), 1u);
+}
+
+TEST(HalKinect2Colour, JpegDecodedUnmirrored) {
+  const cv::Mat scene = test::kinect2TestColour();
+  k2::ColorJpegDecoder decoder;
+  Result<cv::Mat> bgr = decoder.decode(content().jpeg);  // the device's mirrored JPEG
+  ASSERT_TRUE(bgr.ok()) << bgr.error().message;
+  ASSERT_EQ(bgr->cols, 1920);
+  ASSERT_EQ(bgr->rows, 1080);
+  cv::Mat diff;
+  cv::absdiff(*bgr, scene, diff);
+  EXPECT_LT(cv::mean(diff)[0] + cv::mean(diff)[1] + cv::mean(diff)[2], 3 * 3.0);
+  // The left half is the dark-red-channel half of the scene (40 vs 200).
+  EXPECT_LT(bgr->at<cv::Vec3b>(500, 100)[2], 80);
+  EXPECT_GT(bgr->at<cv::Vec3b>(500, 1800)[2], 160);
+  const std::vector<uint8_t> broken(content().jpeg.begin(), content().jpeg.begin() + 100);
+  EXPECT_FALSE(decoder.decode(broken).ok());
+}
+
+// Takes messages until `until` holds for the list so far, or a timeout.
+template <typename Until>
+std::vector<hal::CameraMessage> takeUntil(hal::DepthCamera& camera, Until until,
+                                          int timeout_ms = 10000) {
+  std::vector<hal::CameraMessage> messages;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  while (!until(messages) && std::chrono::steady_clock::now() < end) {
+    if (std::optional<hal::CameraMessage> m = camera.take()) {
+      messages.push_back(std::move(*m));
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  return messages;
+}
+
+size_t framesIn(const std::vector<hal::CameraMessage>& messages) {
+  return static_cast<size_t>(std::count_if(messages.begin(), messages.end(), [](const auto& m) {
+    return std::holds_alternative<RgbdFrame>(m);
+  }));
+}
+
+std::vector<hal::CameraEvent> eventsIn(const std::vector<hal::CameraMessage>& messages) {
+  std::vector<hal::CameraEvent> events;
+  for (const hal::CameraMessage& m : messages) {
+    if (const auto* change = std::get_if<hal::CameraStateChange>(&m)) {
+      events.push_back(change->event);
+    }
+  }
+  return events;
+}
+
+std::string describe(const k2::Kinect2CameraStats& s) {
+  return "depth frames " + std::to_string(s.depth_frames) + ", colour frames " +
+         std::to_string(s.color_frames) + ", replaced " + std::to_string(s.depth_replaced) +
+         ", decode errors " + std::to_string(s.decode_errors) + ", incomplete depth " +
+         std::to_string(s.depth_stream.incomplete_frames) + ", corrupt colour " +
+         std::to_string(s.color_stream.corrupt_footers) + ", last open error '" +
+         s.last_open_error + "'";
+}
+
+k2::Kinect2CameraOptions cameraOptions() {
+  k2::Kinect2CameraOptions o;
+  o.device = fastOptions();
+  o.camera.stall_timeout_ns = 5 * hal::kNsPerSecond;
+  o.reconnect_min_ms = 10;
+  o.reconnect_max_ms = 40;
+  return o;
+}
+
+const test::Kinect2Scene& scene() {
+  static const test::Kinect2Scene s = test::kinect2TestScene();
+  return s;
+}
+
+TEST(HalKinect2Camera, DeliversDecodedRegisteredFramesWithDeviceMetadata) {
+  auto sim = std::make_shared<SimulatedKinect2>(scene().content);
+  hal::SteadyClock clock;
+  k2::Kinect2Camera camera(clock, sim, cameraOptions());
+  ASSERT_TRUE(camera.start().ok());
+  const std::vector<hal::CameraMessage> messages =
+      takeUntil(camera, [](const auto& m) { return framesIn(m) >= 2; });
+  const k2::Kinect2CameraStats stats = camera.kinect2Stats();
+  camera.stop();
+  ASSERT_GE(framesIn(messages), 2u) << describe(stats);
+  ASSERT_EQ(eventsIn(messages).front(), hal::CameraEvent::Streaming);
+  EXPECT_TRUE(sim->violations().empty()) << joined(sim->violations());
+  ASSERT_TRUE(camera.deviceData().has_value());
+  EXPECT_EQ(camera.deviceData()->serial, scene().content.serial);
+  EXPECT_EQ(camera.deviceData()->firmware, "4.0.3912.0");
+
+  // The expected output: the known map through the same undistortion.
+  const kinect2::DepthCameraParams depth_params =
+      kinect2::parseDepthCameraParams(scene().content.depth_params).value();
+  const kinect2::Registration registration(
+      depth_params, kinect2::parseColorCameraParams(scene().content.color_params).value());
+  cv::Mat expected, unused;
+  registration.apply(scene().depth_mm, test::kinect2TestColour(), expected, unused);
+
+  uint64_t previous = 0;
+  bool first = true;
+  for (const hal::CameraMessage& m : messages) {
+    const auto* frame = std::get_if<RgbdFrame>(&m);
+    if (frame == nullptr) {
+      continue;
+    }
+    ASSERT_EQ(frame->depth_mm.type(), CV_32FC1);
+    ASSERT_EQ(frame->depth_mm.rows, 424);
+    ASSERT_EQ(frame->depth_mm.cols, 512);
+    ASSERT_EQ(frame->color.type(), CV_8UC3);
+    ASSERT_EQ(frame->color.size(), frame->depth_mm.size());
+    // The simulated device stamps frame k with 1000 + round(k * 266.667) ticks of 125 us.
+    const int64_t ticks = 1000 + std::lround(static_cast<double>(frame->sequence) * 266.667);
+    EXPECT_EQ(frame->timestamp_ns, ticks * 125'000);
+    EXPECT_TRUE(first || frame->sequence > previous);
+    first = false;
+    previous = frame->sequence;
+    EXPECT_DOUBLE_EQ(frame->camera.depth.fx, registration.cameraModel().depth.fx);
+
+    int valid_expected = 0, valid_both = 0, within = 0;
+    for (int y = 0; y < 424; ++y) {
+      for (int x = 0; x < 512; ++x) {
+        const float e = expected.at<float>(y, x);
+        const float got = frame->depth_mm.at<float>(y, x);
+        if (e <= 0) {
+          continue;
+        }
+        ++valid_expected;
+        if (got > 0) {
+          ++valid_both;
+          within += std::abs(got - e) <= 0.01f * e ? 1 : 0;
+        }
+      }
+    }
+    ASSERT_GT(valid_expected, 100000);
+    EXPECT_GT(valid_both, valid_expected * 9 / 10);  // edges of the box may be filtered out
+    EXPECT_EQ(within, valid_both);
+  }
+}
+
+TEST(HalKinect2Camera, UnplugReportsDisconnectedAndReplugResumes) {
+  auto sim = std::make_shared<SimulatedKinect2>(content());
+  k2::Kinect2CameraOptions options = cameraOptions();
+  hal::SteadyClock clock;
+  // Seeded pages do not make sense to the decoder, but they parse: frames
+  // still flow, which is all this test needs.
+  k2::Kinect2Camera camera(clock, sim, options);
+  ASSERT_TRUE(camera.start().ok());
+  std::vector<hal::CameraMessage> before =
+      takeUntil(camera, [](const auto& m) { return framesIn(m) >= 1; });
+  ASSERT_EQ(framesIn(before), 1u);
+  sim->unplug();
+  std::vector<hal::CameraMessage> during = takeUntil(camera, [](const auto& m) {
+    const std::vector<hal::CameraEvent> e = eventsIn(m);
+    return std::find(e.begin(), e.end(), hal::CameraEvent::Disconnected) != e.end();
+  });
+  std::string reason;
+  for (const auto& m : during) {
+    if (const auto* c = std::get_if<hal::CameraStateChange>(&m);
+        c != nullptr && c->event == hal::CameraEvent::Disconnected) {
+      reason = c->reason;
+    }
+  }
+  EXPECT_NE(reason.find("045e:02d8 serial 501185143042"), std::string::npos) << reason;
+  std::this_thread::sleep_for(std::chrono::milliseconds(60));  // a few failed reopens
+  EXPECT_EQ(camera.state(), hal::CameraState::Disconnected);
+  EXPECT_NE(camera.kinect2Stats().last_open_error.find("no Kinect v2"), std::string::npos);
+  sim->replug();
+  std::vector<hal::CameraMessage> after =
+      takeUntil(camera, [](const auto& m) { return framesIn(m) >= 1; });
+  camera.stop();
+  const std::vector<hal::CameraEvent> events = eventsIn(after);
+  ASSERT_GE(events.size(), 2u);
+  EXPECT_EQ(events[0], hal::CameraEvent::Reconnected);
+  EXPECT_EQ(events[1], hal::CameraEvent::Streaming);
+  EXPECT_EQ(framesIn(after), 1u);
+  EXPECT_EQ(sim->opens(), 2);
+  EXPECT_EQ(camera.kinect2Stats().reconnects, 1u);
+  EXPECT_EQ(camera.stats().disconnects, 1u);
+  EXPECT_TRUE(sim->violations().empty()) << joined(sim->violations());
+}
+
+TEST(HalKinect2Camera, StartWithoutADeviceIsAnError) {
+  auto sim = std::make_shared<SimulatedKinect2>(content());
+  sim->unplug();
+  hal::SteadyClock clock;
+  k2::Kinect2Camera camera(clock, sim, cameraOptions());
+  const Status status = camera.start();
+  ASSERT_FALSE(status.ok());
+  EXPECT_NE(status.error().message.find("no Kinect v2 attached"), std::string::npos);
+  EXPECT_FALSE(camera.running());
+}
+
+TEST(HalKinect2Camera, ProbeListsSerialAndFirmware) {
+  SimulatedKinect2 sim(content());
+  const std::vector<hal::CameraInfo> found = k2::probeKinect2(sim);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].backend, "kinect2");
+  EXPECT_EQ(found[0].id, "501185143042");
+  EXPECT_EQ(found[0].firmware, "4.0.3912.0");
+  EXPECT_TRUE(found[0].problem.empty()) << found[0].problem;
+  sim.unplug();
+  EXPECT_TRUE(k2::probeKinect2(sim).empty());
+}
+
+TEST(HalKinect2Camera, SettingsAreReadStrictly) {
+  hal::SteadyClock clock;
+  for (const auto& [text, expected] :
+       {std::pair{"serial = 5", "camera.kinect2.serial"},
+        std::pair{"max_depth_mm = 100", "camera.kinect2.max_depth_mm"},
+        std::pair{"pairing_tolerance_ms = 500", "camera.kinect2.pairing_tolerance_ms"},
+        std::pair{"fps = 30", "camera.kinect2.fps"}}) {
+    const toml::table table = toml::parse(text);
+    const hal::BackendContext ctx{clock, &table, "lenslet.toml", "camera.kinect2", {}};
+    Result<std::unique_ptr<hal::DepthCamera>> made = k2::Kinect2Camera::create(ctx);
+    ASSERT_FALSE(made.ok()) << text;
+    EXPECT_NE(made.error().message.find(expected), std::string::npos) << made.error().message;
+  }
 }
 
 }  // namespace
