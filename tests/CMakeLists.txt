@@ -25,3 +25,13 @@ set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 300)
 add_test(NAME lenslet_eval_quick COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick_test.sh
   $<TARGET_FILE:lenslet>)
 set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
+
+# A real Kinect v2 over our libusb driver: brings it up and grabs a few
+# frames; skipped (exit 77) when none is attached.
+if(TARGET lenslet_hal_kinect2)
+  add_executable(lenslet_kinect2_hardware_test hardware/kinect2_hardware_test.cpp)
+  target_link_libraries(lenslet_kinect2_hardware_test PRIVATE lenslet_hal_kinect2
+    lenslet_warnings lenslet_options)
+  add_test(NAME kinect2_hardware COMMAND lenslet_kinect2_hardware_test)
+  set_tests_properties(kinect2_hardware PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+endif()
