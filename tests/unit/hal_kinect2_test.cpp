@@ -459,8 +459,8 @@ TEST(HalKinect2Camera, DeliversDecodedRegisteredFramesWithDeviceMetadata) {
       kinect2::parseDepthCameraParams(scene().content.depth_params).value();
   const kinect2::Registration registration(
       depth_params, kinect2::parseColorCameraParams(scene().content.color_params).value());
-  cv::Mat expected, unused;
-  registration.apply(scene().depth_mm, test::kinect2TestColour(), expected, unused);
+  cv::Mat expected, expected_bgr;
+  registration.apply(scene().depth_mm, test::kinect2TestColour(), expected, expected_bgr);
 
   uint64_t previous = 0;
   bool first = true;
@@ -500,6 +500,27 @@ TEST(HalKinect2Camera, DeliversDecodedRegisteredFramesWithDeviceMetadata) {
     ASSERT_GT(valid_expected, 100000);
     EXPECT_GT(valid_both, valid_expected * 9 / 10);  // edges of the box may be filtered out
     EXPECT_EQ(within, valid_both);
+    EXPECT_TRUE(frame->camera.colorRegisteredToDepth());
+
+    // The colour registered to depth: the source scene through the same
+    // mapping, to JPEG precision, where both have colour.
+    double diff_sum = 0;
+    int coloured = 0;
+    for (int y = 0; y < 424; ++y) {
+      for (int x = 0; x < 512; ++x) {
+        const cv::Vec3b e = expected_bgr.at<cv::Vec3b>(y, x);
+        const cv::Vec3b got = frame->color.at<cv::Vec3b>(y, x);
+        if (e == cv::Vec3b() || got == cv::Vec3b()) {
+          continue;
+        }
+        ++coloured;
+        for (int c = 0; c < 3; ++c) {
+          diff_sum += std::abs(int{e[c]} - int{got[c]});
+        }
+      }
+    }
+    ASSERT_GT(coloured, valid_both / 2);
+    EXPECT_LT(diff_sum / (3.0 * coloured), 4.0);
   }
 }
 
