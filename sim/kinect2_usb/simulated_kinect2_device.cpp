@@ -37,7 +37,7 @@ const std::vector<Phase>& phases() {
        {"get_configuration", "claim 0", "claim 1", "control 00 31 0028 0000", "alt 1 0",
         "control 00 03 0030 0000", "control 00 03 0031 0000", "control 01 03 0000 0300",
         "iso_bpi 1 1 84"},
-       {1}},
+       {1, 4}},
       {"start",
        {"control 01 03 0000 0000", "cmd 02", "cmd 14", "cmd 22 1", "cmd 22 3", "cmd 22 2",
         "cmd 22 4", "cmd 4b 1 6553700 0 0", "cmd 4b 0 0 0 0", "cmd 16 589824*", "cmd 09", "alt 1 1",
@@ -48,6 +48,8 @@ const std::vector<Phase>& phases() {
         "cmd 4b 0 0 0 0", "cmd 4b 1 0 0 0", "cmd 4b 0 0 0 0", "control 01 03 0000 0300"},
        {1, 3}},
       {"close", {"cmd 4b 1 6553700 0 0", "cmd 4b 0 0 0 0", "release 0", "release 1"}, {}},
+      // A probe reads the firmware table without starting (Kinect2Device::readFirmware).
+      {"probe", {"control 01 03 0000 0000", "cmd 02", "control 01 03 0000 0300"}, {1, 3}},
   };
   return kPhases;
 }
@@ -124,6 +126,7 @@ struct SimulatedKinect2::State {
 
   // Session (reset by open()).
   int phase = 0;
+  int previous_phase = 0;
   size_t index = 0;
   uint32_t expected_sequence = 0;
   std::deque<std::vector<uint8_t>> responses;
@@ -160,12 +163,29 @@ struct SimulatedKinect2::State {
       if (index > 0 && repeatable(current.ops[index - 1]) && op == plain(current.ops[index - 1])) {
         return;
       }
+      // Phases that begin alike (start and probe): switch to the one that fits.
+      for (const int n : all[static_cast<size_t>(previous_phase)].next) {
+        const Phase& other = all[static_cast<size_t>(n)];
+        if (n == phase || other.ops.size() <= index || plain(other.ops[index]) != op) {
+          continue;
+        }
+        bool same_prefix = true;
+        for (size_t i = 0; i < index; ++i) {
+          same_prefix = same_prefix && plain(other.ops[i]) == plain(current.ops[i]);
+        }
+        if (same_prefix) {
+          phase = n;
+          ++index;
+          return;
+        }
+      }
       violate(std::string(current.name) + " step " + std::to_string(index + 1) + ": expected '" +
               plain(current.ops[index]) + "', got '" + op + "'");
       return;
     }
     for (const int n : current.next) {
       if (plain(all[static_cast<size_t>(n)].ops.front()) == op) {
+        previous_phase = phase;
         phase = n;
         index = 1;
         return;
@@ -659,6 +679,7 @@ Result<std::unique_ptr<hal::kinect2::UsbDevice>> SimulatedKinect2::open(const st
   State& s = *state_;
   ++s.opens;
   s.phase = 0;
+  s.previous_phase = 0;
   s.index = 0;
   s.expected_sequence = 0;
   s.responses.clear();

@@ -585,8 +585,23 @@ TEST(HalKinect2Camera, ProbeListsSerialAndFirmware) {
   EXPECT_EQ(found[0].id, "501185143042");
   EXPECT_EQ(found[0].firmware, "4.0.3912.0");
   EXPECT_TRUE(found[0].problem.empty()) << found[0].problem;
+  EXPECT_TRUE(sim.violations().empty()) << joined(sim.violations());
   sim.unplug();
   EXPECT_TRUE(k2::probeKinect2(sim).empty());
+}
+
+TEST(HalKinect2Camera, RegistersTheBackendByName) {
+  k2::registerKinect2Backend();
+  const std::vector<std::string> names = hal::cameraBackends();
+  EXPECT_NE(std::find(names.begin(), names.end(), "kinect2"), names.end());
+  // The registered factory is this backend's: it reads [camera.kinect2] strictly.
+  hal::SteadyClock clock;
+  const toml::table table = toml::parse("bogus = 1");
+  const hal::BackendContext ctx{clock, &table, "lenslet.toml", "camera.kinect2", {}};
+  Result<std::unique_ptr<hal::DepthCamera>> made = hal::createCamera("kinect2", ctx);
+  ASSERT_FALSE(made.ok());
+  EXPECT_NE(made.error().message.find("camera.kinect2.bogus"), std::string::npos)
+      << made.error().message;
 }
 
 TEST(HalKinect2Camera, SettingsAreReadStrictly) {
