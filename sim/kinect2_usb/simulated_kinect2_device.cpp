@@ -206,6 +206,7 @@ struct SimulatedKinect2::State {
         continue;
       }
       const bool stream = kind == Kinect2FaultKind::DropIsoPacket ||
+                          kind == Kinect2FaultKind::FailDepthTransfers ||
                           kind == Kinect2FaultKind::CorruptColorFooter ||
                           kind == Kinect2FaultKind::ShortColorTransfer;
       if (stream && fault.frame == frame && fault.packet == packet) {
@@ -322,7 +323,7 @@ using StatePtr = std::shared_ptr<SimulatedKinect2::State>;
 // Packs iso packets into transfers of the pool's size and delivers them.
 class IsoPacker {
  public:
-  IsoPacker(const Pool& pool) : pool_(pool) {
+  IsoPacker(const Pool& pool, bool fail) : pool_(pool), fail_(fail) {
     buffer_.resize(static_cast<size_t>(pool.config.packets_per_transfer) *
                    pool.config.bytes_per_packet);
   }
@@ -348,7 +349,7 @@ class IsoPacker {
   void flush() {
     k2::CompletedTransfer t;
     t.endpoint = pool_.config.endpoint;
-    t.status = TransferStatus::Completed;
+    t.status = fail_ ? TransferStatus::Error : TransferStatus::Completed;
     t.data = buffer_;
     t.packet_stride = pool_.config.bytes_per_packet;
     t.packets = packets_;
@@ -356,6 +357,7 @@ class IsoPacker {
     packets_.clear();
   }
   const Pool& pool_;
+  const bool fail_;
   std::vector<uint8_t> buffer_;
   std::vector<k2::IsoPacketResult> packets_;
 };
@@ -368,7 +370,7 @@ void streamLoop(const StatePtr& s) {
     next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
     std::optional<Pool> color, depth;
     uint32_t frame = 0;
-    bool corrupt = false, shorten = false;
+    bool corrupt = false, shorten = false, fail_depth = false;
     std::vector<int> dropped;
     {
       std::unique_lock lock(s->mutex);
@@ -403,6 +405,7 @@ void streamLoop(const StatePtr& s) {
       frame = s->frames_sent;
       corrupt = s->faultHits(Kinect2FaultKind::CorruptColorFooter, frame, 0, 0);
       shorten = s->faultHits(Kinect2FaultKind::ShortColorTransfer, frame, 0, 0);
+      fail_depth = s->faultHits(Kinect2FaultKind::FailDepthTransfers, frame, 0, 0);
       for (int p = 0; p < static_cast<int>(k2::kSubImagesInFrame) * k2::kDepthPacketsPerSubImage;
            ++p) {
         if (s->faultHits(Kinect2FaultKind::DropIsoPacket, frame, p, 0)) {
@@ -429,7 +432,7 @@ void streamLoop(const StatePtr& s) {
       }
     }
     if (depth && c.raw_depth.size() == k2::kRawFrameBytes) {
-      IsoPacker packer(*depth);
+      IsoPacker packer(*depth, fail_depth);
       for (size_t sub = 0; sub < k2::kSubImagesInFrame; ++sub) {
         const std::span<const uint8_t> image =
             std::span<const uint8_t>(c.raw_depth)

@@ -17,8 +17,8 @@
 //    bytes per sub-image with zero-length packets between sub-images, all
 //    delivered on its own "event thread" at `frame_period_ms`.
 //  - Faults: drop an iso packet, corrupt a colour footer, a short colour
-//    transfer (of one frame), unplug mid-stream and replug, a command that
-//    times out once or always.
+//    transfer (of one frame), failed depth transfers (of one frame), unplug
+//    mid-stream and replug, a command that times out once or always.
 //
 // Threads: the host's calls on any one thread; streams on the device's own
 // thread; unplug()/replug()/faults from the test's thread.
@@ -65,6 +65,7 @@ enum class Kinect2FaultKind {
   DropIsoPacket,         // frame `frame`, packet `packet` (0 .. 89) arrives failed
   CorruptColorFooter,    // frame `frame`'s colour footer magic is damaged
   ShortColorTransfer,    // frame `frame`'s first colour transfer loses its second half
+  FailDepthTransfers,    // every depth transfer of frame `frame` completes with an error
   CommandTimeoutOnce,    // command `command_id` gets no answer once
   CommandTimeoutAlways,  // command `command_id` never gets an answer
 };

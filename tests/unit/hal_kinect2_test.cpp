@@ -324,7 +324,11 @@ TEST(HalKinect2Streams, CorruptFooterAndShortTransferAreRejectedAndCounted) {
     ASSERT_TRUE(waitFor([&] { return collector.colorCount() >= 3; }));
     device->stop();
     const std::lock_guard lock(collector.mutex);
-    EXPECT_EQ(collector.color_sequences, (std::vector<uint32_t>{0, 2, 3}));
+    // More frames may have come before stop(); the first three tell.
+    ASSERT_GE(collector.color_sequences.size(), 3u);
+    EXPECT_EQ(std::vector<uint32_t>(collector.color_sequences.begin(),
+                                    collector.color_sequences.begin() + 3),
+              (std::vector<uint32_t>{0, 2, 3}));
     if (kind == Kinect2FaultKind::CorruptColorFooter) {
       EXPECT_EQ(collector.color.stats().corrupt_footers, 1u);
       EXPECT_EQ(collector.color.stats().short_frames, 0u);
@@ -566,6 +570,38 @@ TEST(HalKinect2Camera, UnplugReportsDisconnectedAndReplugResumes) {
   EXPECT_TRUE(sim->violations().empty()) << joined(sim->violations());
 }
 
+TEST(HalKinect2Camera, RepeatedUsbErrorsReopenTheDevice) {
+  auto sim = std::make_shared<SimulatedKinect2>(scene().content);
+  sim->inject(Kinect2Fault{Kinect2FaultKind::FailDepthTransfers, 3, 0, 0});
+  k2::Kinect2CameraOptions options = cameraOptions();
+  options.usb_errors_before_disconnect = 5;  // a frame has 14 depth transfers
+  hal::SteadyClock clock;
+  k2::Kinect2Camera camera(clock, sim, options);
+  ASSERT_TRUE(camera.start().ok());
+  const std::vector<hal::CameraMessage> messages = takeUntil(camera, [](const auto& m) {
+    const std::vector<hal::CameraEvent> e = eventsIn(m);
+    const auto re = std::find(e.begin(), e.end(), hal::CameraEvent::Reconnected);
+    return re != e.end() && framesIn(m) >= 1 &&
+           std::holds_alternative<RgbdFrame>(m.back());  // a frame after the reconnect
+  });
+  camera.stop();
+  std::string reason;
+  for (const auto& m : messages) {
+    if (const auto* c = std::get_if<hal::CameraStateChange>(&m);
+        c != nullptr && c->event == hal::CameraEvent::Disconnected) {
+      reason = c->reason;
+    }
+  }
+  EXPECT_NE(reason.find("depth transfer: 5 failed transfers in a row (transfer error)"),
+            std::string::npos)
+      << reason;
+  EXPECT_EQ(sim->opens(), 2);
+  // The device was still there: it got the whole stop and close sequence.
+  EXPECT_TRUE(sim->violations().empty()) << joined(sim->violations());
+  const std::vector<std::string> ops = sim->operations();
+  EXPECT_EQ(std::count(ops.begin(), ops.end(), "cmd 0a"), 2);
+}
+
 TEST(HalKinect2Camera, StartWithoutADeviceIsAnError) {
   auto sim = std::make_shared<SimulatedKinect2>(content());
   sim->unplug();
@@ -591,8 +627,11 @@ TEST(HalKinect2Camera, ProbeListsSerialAndFirmware) {
 }
 
 TEST(HalKinect2Camera, RegistersTheBackendByName) {
-  k2::registerKinect2Backend();
-  const std::vector<std::string> names = hal::cameraBackends();
+  std::vector<std::string> names = hal::cameraBackends();
+  if (std::find(names.begin(), names.end(), "kinect2") == names.end()) {
+    k2::registerKinect2Backend();  // once per process (the registry refuses a second time)
+    names = hal::cameraBackends();
+  }
   EXPECT_NE(std::find(names.begin(), names.end(), "kinect2"), names.end());
   // The registered factory is this backend's: it reads [camera.kinect2] strictly.
   hal::SteadyClock clock;
