@@ -56,7 +56,7 @@ std::string joined(const std::vector<std::string>& lines) {
 }
 
 template <typename Pred>
-bool waitFor(Pred pred, int timeout_ms = 5000) {
+bool waitFor(Pred pred, int timeout_ms = 20000) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
   while (!pred()) {
     if (std::chrono::steady_clock::now() > end) {
@@ -390,7 +390,7 @@ TEST(HalKinect2Colour, JpegDecodedUnmirrored) {
 // Takes messages until `until` holds for the list so far, or a timeout.
 template <typename Until>
 std::vector<hal::CameraMessage> takeUntil(hal::DepthCamera& camera, Until until,
-                                          int timeout_ms = 10000) {
+                                          int timeout_ms = 30000) {
   std::vector<hal::CameraMessage> messages;
   const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
   while (!until(messages) && std::chrono::steady_clock::now() < end) {
@@ -431,7 +431,7 @@ std::string describe(const k2::Kinect2CameraStats& s) {
 k2::Kinect2CameraOptions cameraOptions() {
   k2::Kinect2CameraOptions o;
   o.device = fastOptions();
-  o.camera.stall_timeout_ns = 5 * hal::kNsPerSecond;
+  o.camera.stall_timeout_ns = 60 * hal::kNsPerSecond;  // no Stalled even under sanitizers
   o.reconnect_min_ms = 10;
   o.reconnect_max_ms = 40;
   return o;
@@ -552,7 +552,8 @@ TEST(HalKinect2Camera, UnplugReportsDisconnectedAndReplugResumes) {
     }
   }
   EXPECT_NE(reason.find("045e:02d8 serial 501185143042"), std::string::npos) << reason;
-  std::this_thread::sleep_for(std::chrono::milliseconds(60));  // a few failed reopens
+  // Reopening fails while the device is away.
+  EXPECT_TRUE(waitFor([&] { return !camera.kinect2Stats().last_open_error.empty(); }));
   EXPECT_EQ(camera.state(), hal::CameraState::Disconnected);
   EXPECT_NE(camera.kinect2Stats().last_open_error.find("no Kinect v2"), std::string::npos);
   sim->replug();
