@@ -369,7 +369,11 @@ class LibusbDevice final : public UsbDevice {
     bool stopping = false;
     {
       const std::lock_guard lock(mutex_);
-      pool = pool_of_.at(t);
+      const auto it = pool_of_.find(t);
+      if (it == pool_of_.end()) {
+        return;  // its pool was given up on after the stop timeout
+      }
+      pool = it->second;
       stopping = stopping_;
     }
     const TransferStatus status = statusOfTransfer(t->status);
