@@ -3,6 +3,7 @@
 #include <mutex>
 
 #include "hal/gpio/gpio_backend.h"
+#include "hal/kinect2/kinect2_camera.h"
 #include "hal/kms/kms_backend.h"
 #include "hal/replay/replay_backend.h"
 
@@ -13,6 +14,7 @@ void registerHardwareBackends() {
   std::call_once(once, [] {
     // Each family registers its factories (and camera probes) here.
     gpio::registerGpiodBackend();
+    kinect2::registerKinect2Backend();
     kms::registerKmsBackend();
     replay::registerReplayBackend();
   });
