@@ -1,0 +1,106 @@
+#include "hal/v4l2/v4l2_stream.h"
+
+#include <string>
+#include <utility>
+
+namespace lenslet::hal::v4l2 {
+
+V4l2Stream::V4l2Stream(V4l2Device& device, FormatRequest request)
+    : device_(device), request_(std::move(request)) {}
+
+V4l2Stream::~V4l2Stream() {
+  stop();
+}
+
+Status V4l2Stream::start() {
+  if (streaming_) {
+    return Ok{};
+  }
+  const auto fail = [this](Error error) -> Status {
+    streaming_ = true;  // so that stop() undoes whatever was done
+    stop();
+    return error;
+  };
+  if (Status opened = device_.open(); !opened) {
+    return opened.error();
+  }
+  Result<PixFormat> format = negotiateFormat(device_, request_);
+  if (!format) {
+    return fail(format.error());
+  }
+  format_ = *format;
+  Result<uint32_t> granted = device_.requestBuffers(kBufferCount);
+  if (!granted) {
+    return fail(granted.error());
+  }
+  if (*granted < 2) {
+    return fail(Error{device_.path() + ": VIDIOC_REQBUFS: the driver granted " +
+                      std::to_string(*granted) + " buffers, 2 at least are needed"});
+  }
+  for (uint32_t i = 0; i < *granted; ++i) {
+    Result<BufferPlacement> placement = device_.queryBuffer(i);
+    if (!placement) {
+      return fail(placement.error());
+    }
+    Result<const uint8_t*> data = device_.map(*placement);
+    if (!data) {
+      return fail(data.error());
+    }
+    buffers_.push_back(Mapped{*data, placement->length});
+  }
+  for (uint32_t i = 0; i < buffers_.size(); ++i) {
+    if (Status queued = device_.queueBuffer(i); !queued) {
+      return fail(queued.error());
+    }
+  }
+  if (Status on = device_.streamOn(); !on) {
+    return fail(on.error());
+  }
+  streaming_ = true;
+  return Ok{};
+}
+
+void V4l2Stream::stop() {
+  if (!streaming_) {
+    return;
+  }
+  streaming_ = false;
+  if (device_.isOpen()) {
+    (void)device_.streamOff();
+  }
+  for (const Mapped& m : buffers_) {
+    device_.unmap(m.data, m.length);
+  }
+  if (!buffers_.empty() && device_.isOpen()) {
+    (void)device_.requestBuffers(0);
+  }
+  buffers_.clear();
+  device_.close();
+}
+
+Result<bool> V4l2Stream::dequeueOne(const Consumer& use) {
+  Result<std::optional<DequeuedBuffer>> got = device_.dequeueBuffer();
+  if (!got) {
+    return got.error();
+  }
+  if (!got->has_value()) {
+    return false;
+  }
+  const DequeuedBuffer& buffer = **got;
+  if (buffer.index >= buffers_.size()) {
+    return Error{device_.path() + ": VIDIOC_DQBUF: buffer index " + std::to_string(buffer.index) +
+                 " out of " + std::to_string(buffers_.size())};
+  }
+  const Mapped& mapped = buffers_[buffer.index];
+  DequeuedBuffer clamped = buffer;
+  if (clamped.bytesused > mapped.length) {
+    clamped.bytesused = mapped.length;  // never read past the mapping
+  }
+  use(clamped, mapped.data);
+  if (Status queued = device_.queueBuffer(buffer.index); !queued) {
+    return queued.error();
+  }
+  return true;
+}
+
+}  // namespace lenslet::hal::v4l2
