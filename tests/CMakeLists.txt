@@ -25,3 +25,20 @@ set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 300)
 add_test(NAME lenslet_eval_quick COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick_test.sh
   $<TARGET_FILE:lenslet>)
 set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
+
+# The Kinect v1 backend against libfreenect's replay library (fakenect, from
+# libfreenect-bin): the real libfreenect calls through our backend, on a
+# recording the test writes (tests/kinect1/kinect1_fakenect_test.cpp).
+# Skipped (77) where fakenect is not installed.
+if(TARGET lenslet_hal_kinect1)
+  find_path(LENSLET_FAKENECT_DIR libfreenect.so.0.5
+    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/fakenect /usr/lib/fakenect /usr/local/lib/fakenect
+    NO_DEFAULT_PATH)
+  add_executable(lenslet_kinect1_fakenect_test ${CMAKE_CURRENT_SOURCE_DIR}/kinect1/kinect1_fakenect_test.cpp)
+  target_link_libraries(lenslet_kinect1_fakenect_test PRIVATE lenslet_hal_kinect1
+    lenslet_warnings lenslet_options)
+  target_compile_definitions(lenslet_kinect1_fakenect_test PRIVATE
+    LENSLET_FAKENECT_DIR="${LENSLET_FAKENECT_DIR}")
+  add_test(NAME lenslet_kinect1_fakenect COMMAND lenslet_kinect1_fakenect_test)
+  set_tests_properties(lenslet_kinect1_fakenect PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
+endif()
