@@ -15,6 +15,7 @@
 // 1400 mm in the three depth frames, the right half at 2000 mm; the top 60
 // rows have no depth. The colour image is red on the left, blue on the right.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
