@@ -157,7 +157,7 @@ void Kinect1Camera::stopDevice() {
 }
 
 void Kinect1Camera::onDepth(freenect_device* dev, void* data, uint32_t /*timestamp*/) {
-  static_cast<Kinect1Camera*>(freenect_get_user(dev))->depthArrived(static_cast<uint16_t*>(data));
+  static_cast<Kinect1Camera*>(freenect_get_user(dev))->depthArrived(data);
 }
 
 void Kinect1Camera::onVideo(freenect_device* dev, void* data, uint32_t /*timestamp*/) {
@@ -176,7 +176,7 @@ void Kinect1Camera::videoArrived(const uint8_t* rgb) {
   latest_color_ = std::move(bgr);
 }
 
-void Kinect1Camera::depthArrived(const uint16_t* data) {
+void Kinect1Camera::depthArrived(const void* data) {
   const uint64_t sequence = depth_count_++;
   if (latest_color_.empty()) {
     return;  // no colour yet: nothing to pair with

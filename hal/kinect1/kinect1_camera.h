@@ -76,7 +76,7 @@ class Kinect1Camera final : public DepthCamera {
 
   static void onDepth(freenect_device* dev, void* data, uint32_t timestamp);
   static void onVideo(freenect_device* dev, void* data, uint32_t timestamp);
-  void depthArrived(const uint16_t* data);
+  void depthArrived(const void* data);
   void videoArrived(const uint8_t* rgb);
 
   const Kinect1Options options_;

@@ -1,6 +1,7 @@
 #include "hal/kinect1/kinect1_depth.h"
 
 #include <cmath>
+#include <cstring>
 
 namespace lenslet::hal::kinect1 {
 namespace {
@@ -8,6 +9,14 @@ namespace {
 constexpr double kScaleMm = 123.6;
 constexpr double kRawPerRadian = 2842.5;
 constexpr double kOffsetRadian = 1.1863;
+
+// libfreenect's buffers need not be 2-byte aligned (fakenect hands out the
+// bytes after a PGM header line): read each value with memcpy.
+uint16_t valueAt(const void* data, int index) {
+  uint16_t v = 0;
+  std::memcpy(&v, static_cast<const unsigned char*>(data) + 2 * static_cast<size_t>(index), 2);
+  return v;
+}
 
 }  // namespace
 
@@ -30,23 +39,23 @@ uint16_t mmToRawDisparity(double mm) {
   return static_cast<uint16_t>(std::lround(raw));
 }
 
-cv::Mat registeredToMm(const uint16_t* data) {
+cv::Mat registeredToMm(const void* data) {
   cv::Mat mm(kHeight, kWidth, CV_32FC1);
   for (int r = 0; r < kHeight; ++r) {
     auto* out = mm.ptr<float>(r);
     for (int c = 0; c < kWidth; ++c) {
-      out[c] = static_cast<float>(data[r * kWidth + c]);  // 0 stays "no depth"
+      out[c] = static_cast<float>(valueAt(data, r * kWidth + c));  // 0 stays "no depth"
     }
   }
   return mm;
 }
 
-cv::Mat rawToMm(const uint16_t* data) {
+cv::Mat rawToMm(const void* data) {
   cv::Mat mm(kHeight, kWidth, CV_32FC1);
   for (int r = 0; r < kHeight; ++r) {
     auto* out = mm.ptr<float>(r);
     for (int c = 0; c < kWidth; ++c) {
-      out[c] = rawDisparityToMm(data[r * kWidth + c] & 0x07ff);
+      out[c] = rawDisparityToMm(valueAt(data, r * kWidth + c) & 0x07ff);
     }
   }
   return mm;

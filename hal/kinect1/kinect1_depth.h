@@ -36,10 +36,12 @@ float rawDisparityToMm(uint16_t raw);
 // The inverse (nearest raw value), for recordings; kRawNoDepth for mm <= 0.
 uint16_t mmToRawDisparity(double mm);
 
-// 640x480 uint16 millimetres (FREENECT_DEPTH_REGISTERED) to CV_32FC1.
-cv::Mat registeredToMm(const uint16_t* data);
-// 640x480 raw 11-bit disparity to CV_32FC1 millimetres in the depth camera.
-cv::Mat rawToMm(const uint16_t* data);
+// 640x480 host-order uint16 millimetres (FREENECT_DEPTH_REGISTERED) to
+// CV_32FC1. `data` need not be aligned.
+cv::Mat registeredToMm(const void* data);
+// 640x480 host-order raw 11-bit disparity to CV_32FC1 millimetres in the
+// depth camera. `data` need not be aligned.
+cv::Mat rawToMm(const void* data);
 
 // Depth in the depth camera (model.depth size, CV_32FC1 mm) to depth in the
 // colour camera's pixels (model.color size); 0 where nothing lands.

@@ -28,6 +28,13 @@ uint32_t pixelFormatOf(const std::string& name) {
   return kPixRgb24;  // "RGB3"; the reader accepted nothing else
 }
 
+std::unique_ptr<V4l2Device> required(std::unique_ptr<V4l2Device> device) {
+  if (!device) {
+    throw std::invalid_argument("V4l2Camera: a device is missing");
+  }
+  return device;
+}
+
 void checkOptions(const V4l2CameraOptions& o) {
   const bool depth_ok = o.depth.pixelformat == kPixZ16 || o.depth.pixelformat == kPixY16;
   const bool color_ok = o.color.pixelformat == kPixYuyv || o.color.pixelformat == kPixMjpeg ||
@@ -45,16 +52,13 @@ V4l2Camera::V4l2Camera(Clock& clock, std::unique_ptr<V4l2Device> depth,
                        std::unique_ptr<V4l2Device> color, CameraModel model,
                        V4l2CameraOptions options)
     : DepthCamera(clock, options.camera),
-      depth_device_(std::move(depth)),
-      color_device_(std::move(color)),
+      depth_device_(required(std::move(depth))),
+      color_device_(required(std::move(color))),
       model_(std::move(model)),
       options_(std::move(options)),
       depth_stream_(*depth_device_, options_.depth),
       color_stream_(*color_device_, options_.color),
       pairer_(options_.pairing_tolerance_ns) {
-  if (!depth_device_ || !color_device_) {
-    throw std::invalid_argument("V4l2Camera: a device is missing");
-  }
   checkOptions(options_);
   Result<UniqueFd> wake = makeEventFd();
   if (!wake) {

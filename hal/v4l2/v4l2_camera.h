@@ -10,8 +10,8 @@
 // images are paired by buffer timestamp (frame_pairer.h): a pair becomes one
 // RgbdFrame stamped with the depth buffer's timestamp and sequence, with the
 // camera model of the camera file. Unpaired images are dropped and counted
-// (pairing()), buffers the driver flags as erroneous or that are too short
-// too (pairing().corrupt).
+// (counts()), buffers the driver flags as erroneous or that are too short
+// too (counts().corrupt).
 //
 // Faults: a node that fails while streaming (VIDIOC_DQBUF/QBUF error such as
 // ENODEV after an unplug, or POLLERR with nothing to dequeue) stops both

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -44,6 +45,18 @@ TEST(HalKinect1Depth, InverseIsWithinHalfAStep) {
     EXPECT_GT(rawDisparityToMm(static_cast<uint16_t>(raw + 1)),
               rawDisparityToMm(raw));  // monotonic
   }
+}
+
+TEST(HalKinect1Depth, ReadsFramesAtAnyAlignment) {
+  // fakenect hands out the bytes after a PGM header: often at an odd address.
+  std::vector<unsigned char> bytes(1 + 2 * kWidth * kHeight, 0);
+  const uint16_t raw = 743;
+  for (int i = 0; i < kWidth * kHeight; ++i) {
+    std::memcpy(&bytes[1 + 2 * static_cast<size_t>(i)], &raw, 2);
+  }
+  const cv::Mat mm = rawToMm(bytes.data() + 1);
+  EXPECT_NEAR(mm.at<float>(479, 639), 998.93, 0.05);
+  EXPECT_FLOAT_EQ(registeredToMm(bytes.data() + 1).at<float>(0, 0), 743.0f);
 }
 
 CameraModel twinModel(double fx, double baseline_mm) {

@@ -21,6 +21,7 @@
 #include "hal/clock.h"
 #include "hal/depth_camera.h"
 #include "hal/v4l2/frame_pairer.h"
+#include "hal/v4l2/linux_v4l2_device.h"
 #include "hal/v4l2/v4l2_backend.h"
 #include "hal/v4l2/v4l2_camera.h"
 #include "hal/v4l2/v4l2_negotiation.h"
@@ -603,6 +604,38 @@ TEST(HalV4l2Backend, ProbeDescribesANodeByItsFormats) {
   registerV4l2Backend();
   const std::vector<std::string> names = cameraBackends();
   EXPECT_NE(std::find(names.begin(), names.end(), "v4l2"), names.end());
+}
+
+// The real device on a node that is not V4L2: every ioctl is refused by the
+// kernel, and each error names the node, the ioctl and errno's text.
+TEST(HalV4l2LinuxDevice, ErrorsNameTheNodeTheIoctlAndErrno) {
+  LinuxV4l2Device null_node("/dev/null");
+  ASSERT_TRUE(null_node.open().ok());
+  EXPECT_TRUE(null_node.isOpen());
+  EXPECT_GE(null_node.pollFd(), 0);
+  Result<DeviceCaps> caps = null_node.queryCapabilities();
+  ASSERT_FALSE(caps.ok());
+  EXPECT_EQ(caps.error().message, "/dev/null: VIDIOC_QUERYCAP: Inappropriate ioctl for device");
+  Result<PixFormat> set = null_node.setFormat(PixFormat{640, 480, kPixZ16, 0, 0});
+  ASSERT_FALSE(set.ok());
+  EXPECT_EQ(set.error().message, "/dev/null: VIDIOC_S_FMT: Inappropriate ioctl for device");
+  Result<std::optional<DequeuedBuffer>> dq = null_node.dequeueBuffer();
+  ASSERT_FALSE(dq.ok());
+  EXPECT_EQ(dq.error().message, "/dev/null: VIDIOC_DQBUF: Inappropriate ioctl for device");
+  null_node.close();
+  EXPECT_FALSE(null_node.isOpen());
+  EXPECT_EQ(null_node.pollFd(), -1);
+
+  LinuxV4l2Device probe_null("/dev/null");
+  const CameraInfo info = describeNode(probe_null);
+  EXPECT_EQ(info.problem, "/dev/null: VIDIOC_QUERYCAP: Inappropriate ioctl for device");
+  EXPECT_FALSE(probe_null.isOpen());
+
+  LinuxV4l2Device missing("/dev/lenslet-test-no-such-node");
+  Status opened = missing.open();
+  ASSERT_FALSE(opened.ok());
+  EXPECT_EQ(opened.error().message,
+            "/dev/lenslet-test-no-such-node: open: No such file or directory");
 }
 
 }  // namespace
