@@ -40,6 +40,7 @@ struct Arguments {
   std::optional<std::filesystem::path> dump;
   int dump_every = 1;
   std::optional<std::string> camera;
+  std::optional<std::filesystem::path> replay;
 };
 
 // The configuration as this run uses it: the file (or the built-in
@@ -61,7 +62,10 @@ Result<UnitConfig> loadConfiguration(const Arguments& args) {
     }
   }
   if (args.camera) {
-    return withCameraBackend(std::move(*config), *args.camera);
+    config = withCameraBackend(std::move(*config), *args.camera);
+  }
+  if (args.replay) {
+    config = withReplayFolder(std::move(*config), *args.replay);
   }
   return config;
 }
@@ -167,6 +171,10 @@ int main(int argc, char** argv) {
   app.add_option("--dump-every", args.dump_every, "with --dump: every K-th presented frame")
       ->check(CLI::PositiveNumber);
   app.add_option("--camera", args.camera, "camera backend, instead of the configuration's");
+  app.add_option("--replay", args.replay,
+                 "play a recording (lenslet record --out DIR) instead of the camera")
+      ->check(CLI::ExistingDirectory)
+      ->excludes("--camera");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

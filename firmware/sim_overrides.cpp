@@ -103,3 +103,20 @@ UnitConfig withCameraBackend(UnitConfig config, const std::string& backend) {
 }
 
 }  // namespace lenslet::firmware
+
+namespace lenslet::firmware {
+
+UnitConfig withReplayFolder(UnitConfig config, const std::filesystem::path& folder) {
+  toml::table doc = config.document ? *config.document : toml::table{};
+  subTable(subTable(doc, "camera"), "replay")
+      .insert_or_assign("folder", std::filesystem::absolute(folder).string());
+  BackendChoice& camera = config.service.camera;
+  camera.backend = "replay";
+  if (std::find(camera.tables.begin(), camera.tables.end(), "replay") == camera.tables.end()) {
+    camera.tables.push_back("replay");
+  }
+  config.document = std::make_shared<const toml::table>(std::move(doc));
+  return config;
+}
+
+}  // namespace lenslet::firmware

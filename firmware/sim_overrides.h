@@ -27,4 +27,8 @@ Result<UnitConfig> applySimOverrides(UnitConfig config, const SimOverrides& sim)
 // --camera NAME: only the camera backend.
 UnitConfig withCameraBackend(UnitConfig config, const std::string& backend);
 
+// --replay DIR: the replay camera playing the recording in DIR (made by
+// `lenslet record`), keeping the file's other [camera.replay] settings.
+UnitConfig withReplayFolder(UnitConfig config, const std::filesystem::path& folder);
+
 }  // namespace lenslet::firmware

@@ -9,21 +9,25 @@ sanitize=${LENSLET_SANITIZE:-}
 if [ -n "$sanitize" ]; then
   export LENSLET_BUILD_DIR="$root/build-$sanitize"
   export LENSLET_BUILD_TYPE=RelWithDebInfo
-  export LENSLET_BUILD_TARGETS="lenslet_unit_tests lenslet"
+  export LENSLET_BUILD_TARGETS="lenslet_unit_tests lenslet lensletd lenslet_kinect1_fakenect_test"
   "$root/scripts/build.sh" -DLENSLET_SANITIZE="$sanitize"
 else
   "$root/scripts/build.sh"
 fi
 build=${LENSLET_BUILD_DIR:-"$root/build"}
 cd "$build"
-# TSan: the threaded code (pool, renderers, the ray scene). Debian's Embree
+# TSan: the threaded code (pool, renderers, the ray scene, every HAL backend
+# and the service's loop with its render worker). Debian's Embree
 # and TBB are not instrumented; tests/sanitizers/tsan.supp silences their
 # internals.
 if [ "$sanitize" = thread ]; then
   # ignore_noninstrumented_modules: accesses made inside Embree, TBB and
   # libstdc++ (no TSan instrumentation) are not judged; ours still are.
   export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1 ignore_noninstrumented_modules=1"
-  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld'
+  # The service's CIIR focus test is left to the plain and ASan runs: it is
+  # a sweep of the same loop, ten times slower under TSan.
+  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld|FirmwareService' \
+    -E 'PresetButtonsMoveTheSharpestPlane'
 elif [ "$sanitize" = address ]; then
   # Everything but the evaluation, which the plain run covers (3x slower here).
   ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick'

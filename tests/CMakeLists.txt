@@ -28,7 +28,7 @@ set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
 
 # lensletd on the simulated HAL: scripted run, dumps, exit codes, signals.
 add_test(NAME lensletd_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lensletd_test.sh
-  $<TARGET_FILE:lensletd> ${PROJECT_SOURCE_DIR})
+  $<TARGET_FILE:lensletd> ${PROJECT_SOURCE_DIR} $<TARGET_FILE:lenslet>)
 set_tests_properties(lensletd_cli PROPERTIES TIMEOUT 300)
 
 # The systemd unit as systemd reads it.

@@ -3,18 +3,19 @@
 # CTest as lensletd_cli): the scripted run and its dumps, exit codes,
 # SIGTERM while rendering, SIGHUP with a broken and then a good file.
 #
-#   sh lensletd_test.sh <lensletd binary> <repo root>
+#   sh lensletd_test.sh <lensletd binary> <repo root> <lenslet binary>
 #
 # Prints `ok - <what>` or `not ok - <what>` per check, then
 # `N passed, M failed` as the last line; exits 1 if any check failed.
 set -u
 
-if [ $# -ne 2 ]; then
-  echo "usage: $0 <lensletd binary> <repo root>" >&2
+if [ $# -ne 3 ]; then
+  echo "usage: $0 <lensletd binary> <repo root> <lenslet binary>" >&2
   exit 2
 fi
 LENSLETD=$1
 ROOT=$2
+LENSLET=$3
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/lensletd_cli.XXXXXX") || exit 1
 PID=
 trap '[ -n "$PID" ] && kill -9 "$PID" 2>/dev/null; rm -rf "$TMP"' EXIT
@@ -80,6 +81,17 @@ check "the EIA dump is the lens-array region (280 x 280)" \
 check "log lines carry syslog level prefixes" sh -c "grep -q '^<6>ready' '$TMP/run.log'"
 check "the button press is logged with the preset it selected" \
   sh -c "grep -q 'button preset1 press: preset near (32 mm)' '$TMP/run.log'"
+
+# --- a recording instead of the camera ------------------------------------------
+"$LENSLET" record --camera sim --frames 4 --out "$TMP/visitor" > "$TMP/record.log" 2>&1
+code=$?
+check "lenslet record of the simulated camera exits 0 (got $code)" [ "$code" -eq 0 ]
+"$LENSLETD" --sim --config "$TMP/unit.toml" --replay "$TMP/visitor" --frames 6 \
+  --dump "$TMP/replayed" > "$TMP/replay.log" 2>&1
+code=$?
+check "lensletd --sim --replay plays it, looping past its 4 frames (got $code)" [ "$code" -eq 0 ]
+check "... through the replay camera" sh -c "grep -q '^<6>camera replay, display sim' '$TMP/replay.log'"
+check "... and shows 6 frames" [ -f "$TMP/replayed/eia-000006.png" ]
 
 # --- exit codes ---------------------------------------------------------------
 printf '[lens_array]\ncount_x = "ten"\n' > "$TMP/bad.toml"

@@ -257,7 +257,7 @@ TEST(FirmwareService, StatusPanelDrawsTheActivePreset) {
 TEST(FirmwareService, BouncingContactsCountAsOnePress) {
   // "next" once (with the simulator's contact bounce), a short press: one
   // step from middle to far, not two (which would wrap to near).
-  const ServiceRun run = runService(planeConfig("", "300 press next\n450 release next\n"), 10);
+  const ServiceRun run = runService(planeConfig("", "300 press next\n450 release next\n"), 25);
   ASSERT_EQ(run.exit_code, kExitOk);
   const auto presses = std::count_if(run.buttons.begin(), run.buttons.end(), [](const auto& e) {
     return e.button == "next" && e.action == hal::ButtonAction::Press;
@@ -265,16 +265,9 @@ TEST(FirmwareService, BouncingContactsCountAsOnePress) {
   EXPECT_EQ(presses, 1);
   EXPECT_EQ(run.final_preset, 2);
   EXPECT_EQ(run.frames.back().info.preset_name, "far");
-}
-
-TEST(FirmwareService, LongPressFiresOnlyTheLongAction) {
-  // "next" held 1.5 s: its long action (previous: middle -> near), and not
-  // its short one.
-  const ServiceRun run = runService(planeConfig("", "300 press next\n1800 release next\n"), 25);
-  ASSERT_EQ(run.exit_code, kExitOk);
-  EXPECT_EQ(run.final_preset, 0);
   // Once a second the panel and STATUS= report the frame rate: the 10 Hz
-  // camera's frames between 1 s and 2 s, shown from 2 s on.
+  // camera's frames between 1 s and 2 s, shown from 2 s on (the press at
+  // 0.3 s re-rendered the held frame once, in the first second).
   bool rate_shown = false;
   for (const Shown& f : run.frames) {
     if (f.info.timestamp_ns > 2000 * hal::kNsPerMs &&
@@ -284,6 +277,14 @@ TEST(FirmwareService, LongPressFiresOnlyTheLongAction) {
   }
   EXPECT_TRUE(rate_shown);
   EXPECT_FALSE(run.notifier->times("10.0 fps, camera streaming").empty());
+}
+
+TEST(FirmwareService, LongPressFiresOnlyTheLongAction) {
+  // "next" held 1.5 s: its long action (previous: middle -> near), and not
+  // its short one.
+  const ServiceRun run = runService(planeConfig("", "300 press next\n1800 release next\n"), 25);
+  ASSERT_EQ(run.exit_code, kExitOk);
+  EXPECT_EQ(run.final_preset, 0);
 }
 
 TEST(FirmwareService, StalledCameraStopsTheWatchdogAndShowsOnThePanel) {
