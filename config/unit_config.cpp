@@ -287,8 +287,9 @@ class TableReader {
       }
       out.push_back({std::string(k.str()), {v->get(), k.source().begin.line}});
     }
-    std::stable_sort(out.begin(), out.end(),
-                     [](const auto& a, const auto& b) { return a.second.second < b.second.second; });
+    std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+      return a.second.second < b.second.second;
+    });
     return out;
   }
 

@@ -52,12 +52,13 @@ struct ServiceSpec {
   BackendChoice buttons{"gpiod", {}};
   int camera_retry_initial_ms = 500;  // backoff after a failed (re)open, doubling
   int camera_retry_max_ms = 10000;
-  bool mirror = false;        // show the subject as in a mirror (visitors see themselves)
-  bool status_panel = true;   // draw the status panel beside the lens array
-  std::vector<ButtonBinding> on_press{
-      {"preset1", {UnitActionKind::SelectPreset, 0}}, {"preset2", {UnitActionKind::SelectPreset, 1}},
-      {"preset3", {UnitActionKind::SelectPreset, 2}}, {"next", {UnitActionKind::NextPreset, 0}},
-      {"mode", {UnitActionKind::ToggleMethod, 0}}};
+  bool mirror = false;       // show the subject as in a mirror (visitors see themselves)
+  bool status_panel = true;  // draw the status panel beside the lens array
+  std::vector<ButtonBinding> on_press{{"preset1", {UnitActionKind::SelectPreset, 0}},
+                                      {"preset2", {UnitActionKind::SelectPreset, 1}},
+                                      {"preset3", {UnitActionKind::SelectPreset, 2}},
+                                      {"next", {UnitActionKind::NextPreset, 0}},
+                                      {"mode", {UnitActionKind::ToggleMethod, 0}}};
   std::vector<ButtonBinding> on_long_press{{"next", {UnitActionKind::PreviousPreset, 0}},
                                            {"mode", {UnitActionKind::Freeze, 0}}};
   int watchdog_frame_age_ms = 2000;  // no watchdog ping once the newest frame is older

@@ -28,9 +28,8 @@ hal::BackendContext contextFor(const UnitConfig& config, hal::Clock& clock, cons
   if (config.document) {
     ctx.settings = config.document->at_path(ctx.settings_path).as_table();
   }
-  ctx.base_dir = config.source.empty()
-                     ? std::filesystem::current_path()
-                     : std::filesystem::absolute(config.source).parent_path();
+  ctx.base_dir = config.source.empty() ? std::filesystem::current_path()
+                                       : std::filesystem::absolute(config.source).parent_path();
   return ctx;
 }
 
@@ -38,8 +37,8 @@ Status checkTables(const BackendChoice& choice, const char* device,
                    const std::vector<std::string>& known, const std::string& source) {
   for (const std::string& table : choice.tables) {
     if (std::find(known.begin(), known.end(), table) == known.end()) {
-      return Error{std::string(kConfigErrorTag) + source + ": [" + device + "." + table +
-                   "]: no " + device + " backend '" + table + "'; backends: " + joined(known)};
+      return Error{std::string(kConfigErrorTag) + source + ": [" + device + "." + table + "]: no " +
+                   device + " backend '" + table + "'; backends: " + joined(known)};
     }
   }
   if (std::find(known.begin(), known.end(), choice.backend) == known.end() &&

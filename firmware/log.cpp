@@ -1,8 +1,8 @@
 #include "firmware/log.h"
 
-#include <unistd.h>
-
 #include <string>
+
+#include <unistd.h>
 
 namespace lenslet::firmware {
 

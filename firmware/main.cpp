@@ -167,7 +167,8 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--buttons", args.buttons,
                  "with --sim: button script, one event a line: <ms> press|release <button>");
-  app.add_option("--dump", args.dump, "write presented frames as DIR/panel-N.png and DIR/eia-N.png");
+  app.add_option("--dump", args.dump,
+                 "write presented frames as DIR/panel-N.png and DIR/eia-N.png");
   app.add_option("--dump-every", args.dump_every, "with --dump: every K-th presented frame")
       ->check(CLI::PositiveNumber);
   app.add_option("--camera", args.camera, "camera backend, instead of the configuration's");

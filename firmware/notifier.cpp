@@ -1,8 +1,8 @@
 #include "firmware/notifier.h"
 
-#include <systemd/sd-daemon.h>
-
 #include <string>
+
+#include <systemd/sd-daemon.h>
 
 #include "firmware/log.h"
 

@@ -1,7 +1,5 @@
 #include "firmware/service.h"
 
-#include <poll.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
@@ -10,6 +8,7 @@
 
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
+#include <poll.h>
 
 #include "firmware/log.h"
 #include "pipeline/optics/display_geometry.h"
@@ -31,8 +30,7 @@ std::string formatDepth(double mm) {
 
 cv::Rect eiaRectOf(const UnitConfig& config) {
   const DisplayGeometry geometry(config.display);
-  return {geometry.eiaOffsetX(), geometry.eiaOffsetY(), geometry.eiaWidth(),
-          geometry.eiaHeight()};
+  return {geometry.eiaOffsetX(), geometry.eiaOffsetY(), geometry.eiaWidth(), geometry.eiaHeight()};
 }
 
 }  // namespace
@@ -118,7 +116,8 @@ Status Service::setUpDisplay() {
     offered += (offered.empty() ? "" : ", ") + m.name + (m.preferred ? " (preferred)" : "");
     // The EIA is placed pixel for pixel, so the mode must be the panel's
     // configured resolution; among equal sizes the preferred (or first) one.
-    if (m.width == width && m.height == height && (!chosen || (m.preferred && !chosen->preferred))) {
+    if (m.width == width && m.height == height &&
+        (!chosen || (m.preferred && !chosen->preferred))) {
       chosen = &m;
     }
   }
@@ -132,8 +131,8 @@ Status Service::setUpDisplay() {
   if (Status s = display_->setMode(*chosen); !s) {
     return s;
   }
-  logInfo("display: {} set; EIA {}x{} at ({}, {})", chosen->name, eia_rect_.width,
-          eia_rect_.height, eia_rect_.x, eia_rect_.y);
+  logInfo("display: {} set; EIA {}x{} at ({}, {})", chosen->name, eia_rect_.width, eia_rect_.height,
+          eia_rect_.x, eia_rect_.y);
   panel_.create(height, width, CV_8UC3);
   const auto& bg = config_.render.background_rgb;
   panel_.setTo(cv::Scalar(bg[2], bg[1], bg[0]));
@@ -410,8 +409,12 @@ void Service::present(bool new_eia) {
   }
   const uint64_t sequence = ++next_sequence_;
   const bool keep = on_presented || (new_eia && options_.dump_every > 0);
-  in_flight_[sequence] = PanelRecord{keep ? panel_.clone() : cv::Mat(), eia_preset_name_,
-                                     eia_depth_mm_, eia_method_, status_, new_eia};
+  in_flight_[sequence] = PanelRecord{keep ? panel_.clone() : cv::Mat(),
+                                     eia_preset_name_,
+                                     eia_depth_mm_,
+                                     eia_method_,
+                                     status_,
+                                     new_eia};
   // Only the newest two can still be shown (one in flight, one queued).
   while (in_flight_.size() > 2) {
     in_flight_.erase(in_flight_.begin());
@@ -596,7 +599,8 @@ void Service::sendReadyIfUp() {
 
 void Service::onStatusTimer() {
   if (status_timer_->consume()) {
-    status_timer_->arm(clock_.nowNs() + int64_t{config_.service.status_interval_ms} * hal::kNsPerMs);
+    status_timer_->arm(clock_.nowNs() +
+                       int64_t{config_.service.status_interval_ms} * hal::kNsPerMs);
   }
   const int64_t now = clock_.nowNs();
   if (last_status_ns_ >= 0 && now > last_status_ns_) {
@@ -656,8 +660,8 @@ void Service::updateStatus() {
                    false});
   lines.push_back({fmt::format("Frame rate: {:.1f} fps", fps_), false});
   std::string camera = std::string("Camera: ") + hal::toString(camera_state_);
-  const bool camera_fault = camera_state_ == hal::CameraState::Stalled ||
-                            camera_state_ == hal::CameraState::Disconnected;
+  const bool camera_fault =
+      camera_state_ == hal::CameraState::Stalled || camera_state_ == hal::CameraState::Disconnected;
   if (camera_fault && !camera_reason_.empty()) {
     camera += " - " + camera_reason_;
   }

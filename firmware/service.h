@@ -48,9 +48,9 @@ namespace lenslet::firmware {
 // back).
 constexpr int kExitOk = 0;
 constexpr int kExitUsage = 2;
-constexpr int kExitDeviceError = 69;   // EX_UNAVAILABLE
+constexpr int kExitDeviceError = 69;    // EX_UNAVAILABLE
 constexpr int kExitInternalError = 70;  // EX_SOFTWARE
-constexpr int kExitConfigError = 78;   // EX_CONFIG
+constexpr int kExitConfigError = 78;    // EX_CONFIG
 
 struct ServiceOptions {
   std::optional<uint64_t> max_frames;  // stop (exit 0) after this many presented frames

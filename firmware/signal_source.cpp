@@ -1,13 +1,13 @@
 #include "firmware/signal_source.h"
 
-#include <signal.h>
-#include <sys/signalfd.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
 #include <string>
+
+#include <signal.h>
+#include <sys/signalfd.h>
+#include <unistd.h>
 
 namespace lenslet::firmware {
 namespace {

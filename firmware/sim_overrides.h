@@ -14,7 +14,7 @@
 namespace lenslet::firmware {
 
 struct SimOverrides {
-  std::optional<std::string> scene;                  // --scene: a sim world scene (name or file)
+  std::optional<std::string> scene;                    // --scene: a sim world scene (name or file)
   std::optional<std::filesystem::path> button_script;  // --buttons: "<ms> press|release <name>"
 };
 

@@ -55,8 +55,7 @@ char32_t nextCodePoint(std::string_view text, size_t& i) {
   return cp;
 }
 
-void blendGlyph(cv::Mat& bgr, const FT_Bitmap& bitmap, int left, int top,
-                const cv::Scalar& color) {
+void blendGlyph(cv::Mat& bgr, const FT_Bitmap& bitmap, int left, int top, const cv::Scalar& color) {
   for (int row = 0; row < static_cast<int>(bitmap.rows); ++row) {
     const int y = top + row;
     if (y < 0 || y >= bgr.rows) {
@@ -99,8 +98,8 @@ TextRenderer::~TextRenderer() {
   }
 }
 
-int TextRenderer::draw(cv::Mat& bgr, int x, int baseline_y, std::string_view text,
-                       int pixel_height, const cv::Scalar& color) {
+int TextRenderer::draw(cv::Mat& bgr, int x, int baseline_y, std::string_view text, int pixel_height,
+                       const cv::Scalar& color) {
   return run(&bgr, x, baseline_y, text, pixel_height, color);
 }
 
@@ -108,8 +107,8 @@ int TextRenderer::measure(std::string_view text, int pixel_height) {
   return run(nullptr, 0, 0, text, pixel_height, {});
 }
 
-int TextRenderer::run(cv::Mat* bgr, int x, int baseline_y, std::string_view text,
-                      int pixel_height, const cv::Scalar& color) {
+int TextRenderer::run(cv::Mat* bgr, int x, int baseline_y, std::string_view text, int pixel_height,
+                      const cv::Scalar& color) {
   if (!face_) {
     const double scale = pixel_height / 30.0;  // Hershey simplex is about 30 px at scale 1
     const int thickness = std::max(1, pixel_height / 12);
@@ -140,8 +139,7 @@ int TextRenderer::run(cv::Mat* bgr, int x, int baseline_y, std::string_view text
     }
     const FT_GlyphSlot slot = face->glyph;
     if (bgr) {
-      blendGlyph(*bgr, slot->bitmap, pen + slot->bitmap_left, baseline_y - slot->bitmap_top,
-                 color);
+      blendGlyph(*bgr, slot->bitmap, pen + slot->bitmap_left, baseline_y - slot->bitmap_top, color);
     }
     pen += static_cast<int>(slot->advance.x >> 6);
     previous = glyph;

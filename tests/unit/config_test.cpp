@@ -85,8 +85,8 @@ void expectSameConfig(const UnitConfig& a, const UnitConfig& b) {
               [](const ButtonBinding& x, const ButtonBinding& y) { return x.button < y.button; });
     return list;
   };
-  for (const auto& [pa, pb] : {std::pair{&sa.on_press, &sb.on_press},
-                               std::pair{&sa.on_long_press, &sb.on_long_press}}) {
+  for (const auto& [pa, pb] :
+       {std::pair{&sa.on_press, &sb.on_press}, std::pair{&sa.on_long_press, &sb.on_long_press}}) {
     const auto la = byButton(*pa);
     const auto lb = byButton(*pb);
     ASSERT_EQ(la.size(), lb.size());

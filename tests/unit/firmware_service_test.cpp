@@ -71,7 +71,7 @@ struct ServiceRun {
 
 // The service as lensletd --sim runs it, from a configuration text.
 ServiceRun runService(const std::string& toml, uint64_t frames,
-               std::optional<int64_t> watchdog_ns = std::nullopt) {
+                      std::optional<int64_t> watchdog_ns = std::nullopt) {
   sim::registerSimBackends();
   ServiceRun run;
   auto config = parseUnitConfig(toml, "service-test.toml");
@@ -89,8 +89,8 @@ ServiceRun runService(const std::string& toml, uint64_t frames,
   ServiceOptions options;
   options.max_frames = frames;
   Service service(std::move(*config), *run.clock, std::move(devices->camera),
-                  std::move(devices->display), std::move(devices->buttons), *run.notifier,
-                  nullptr, std::move(options));
+                  std::move(devices->display), std::move(devices->buttons), *run.notifier, nullptr,
+                  std::move(options));
   service.on_presented = [&](const PresentedFrame& f) {
     run.frames.push_back({f, f.panel->clone()});
   };
@@ -118,7 +118,8 @@ backend = "sim"
 generator = "kinect2"
 fps = 5.0
 [camera.sim.kinect2]
-scene = ")" + std::string(LENSLET_SOURCE_DIR) +
+scene = ")" +
+         std::string(LENSLET_SOURCE_DIR) +
          R"(/sim/scenes/poster.toml"
 [display]
 backend = "sim"
@@ -130,7 +131,8 @@ backend = "sim"
 [buttons.sim]
 buttons = ["preset1", "preset2", "preset3", "next", "mode"]
 script = """
-)" + script + R"("""
+)" + script +
+         R"("""
 )";
 }
 
@@ -158,7 +160,8 @@ backend = "sim"
 [buttons.sim]
 buttons = ["preset1", "preset2", "preset3", "next", "mode"]
 script = """
-)" + script + R"("""
+)" + script +
+         R"("""
 )";
 }
 
@@ -305,8 +308,8 @@ TEST(FirmwareService, StalledCameraStopsTheWatchdogAndShowsOnThePanel) {
   };
   EXPECT_GE(count_in(ready[0], 1000 * ms), 3);
   EXPECT_EQ(count_in(1300 * ms + 1, 2500 * ms), 0);  // stalled: no pings
-  EXPECT_GE(count_in(2700 * ms, 3500 * ms), 3);       // back: pings again
-  EXPECT_GT(pings.front(), ready[0] - 1);             // none before READY
+  EXPECT_GE(count_in(2700 * ms, 3500 * ms), 3);      // back: pings again
+  EXPECT_GT(pings.front(), ready[0] - 1);            // none before READY
 
   // The panel says so while it lasts, and stops saying so after.
   bool stalled_shown = false, streaming_after = false;

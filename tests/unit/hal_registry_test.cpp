@@ -188,7 +188,8 @@ namespace {
 
 TEST(HalRegistry, ProbesReportWhatEachBackendSees) {
   registerCameraProbe("probe-test-a", [] {
-    return std::vector<CameraInfo>{{"probe-test-a", "Test camera", "serial-1", "1.0", {"depth"}, ""}};
+    return std::vector<CameraInfo>{
+        {"probe-test-a", "Test camera", "serial-1", "1.0", {"depth"}, ""}};
   });
   registerCameraProbe("probe-test-b", [] {
     return std::vector<CameraInfo>{{"probe-test-b", "Test camera", "/dev/x", "", {}, "busy"}};
@@ -197,10 +198,12 @@ TEST(HalRegistry, ProbesReportWhatEachBackendSees) {
                std::logic_error);
   EXPECT_THROW(registerCameraProbe("", [] { return std::vector<CameraInfo>{}; }), std::logic_error);
   const auto found = probeCameras();
-  const auto a = std::find_if(found.begin(), found.end(),
-                              [](const CameraInfo& info) { return info.backend == "probe-test-a"; });
-  const auto b = std::find_if(found.begin(), found.end(),
-                              [](const CameraInfo& info) { return info.backend == "probe-test-b"; });
+  const auto a = std::find_if(found.begin(), found.end(), [](const CameraInfo& info) {
+    return info.backend == "probe-test-a";
+  });
+  const auto b = std::find_if(found.begin(), found.end(), [](const CameraInfo& info) {
+    return info.backend == "probe-test-b";
+  });
   ASSERT_NE(a, found.end());
   ASSERT_NE(b, found.end());
   EXPECT_EQ(a->id, "serial-1");

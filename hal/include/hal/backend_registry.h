@@ -64,12 +64,12 @@ Result<std::unique_ptr<ButtonInput>> createButtons(std::string_view name,
 // registers a probe beside its factory; a probe never throws, and reports a
 // device it cannot query as a CameraInfo with `problem` set.
 struct CameraInfo {
-  std::string backend;                // the registered name ("kinect2", "v4l2", ...)
-  std::string kind;                   // e.g. "Kinect v2", "V4L2 depth node"
-  std::string id;                     // how to choose it: serial, /dev path, folder
-  std::string firmware;               // empty if not known
-  std::vector<std::string> modes;     // e.g. "depth 512x424@30", "colour 1920x1080@30 MJPEG"
-  std::string problem;                // set: seen but not usable (permissions, busy, ...)
+  std::string backend;             // the registered name ("kinect2", "v4l2", ...)
+  std::string kind;                // e.g. "Kinect v2", "V4L2 depth node"
+  std::string id;                  // how to choose it: serial, /dev path, folder
+  std::string firmware;            // empty if not known
+  std::vector<std::string> modes;  // e.g. "depth 512x424@30", "colour 1920x1080@30 MJPEG"
+  std::string problem;             // set: seen but not usable (permissions, busy, ...)
 };
 
 using CameraProbe = std::function<std::vector<CameraInfo>()>;
