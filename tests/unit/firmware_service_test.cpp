@@ -108,19 +108,9 @@ width_px = 1600
 height_px = 900
 )";
 
-std::string posterConfig(const std::string& script) {
-  return std::string(kSmallPanel) + R"(
-[mapping]
-far_mm = 2000.0
-[camera]
-backend = "sim"
-[camera.sim]
-generator = "kinect2"
-fps = 5.0
-[camera.sim.kinect2]
-scene = ")" +
-         std::string(LENSLET_SOURCE_DIR) +
-         R"(/sim/scenes/poster.toml"
+// The simulated panel (of that size) and buttons playing `script`.
+std::string simPanelAndButtons(const std::string& script) {
+  return R"(
 [display]
 backend = "sim"
 [display.sim]
@@ -134,6 +124,22 @@ script = """
 )" + script +
          R"("""
 )";
+}
+
+std::string posterConfig(const std::string& script) {
+  return std::string(kSmallPanel) + R"(
+[mapping]
+far_mm = 2000.0
+[camera]
+backend = "sim"
+[camera.sim]
+generator = "kinect2"
+fps = 5.0
+[camera.sim.kinect2]
+scene = ")" +
+         std::string(LENSLET_SOURCE_DIR) +
+         R"(/sim/scenes/poster.toml"
+)" + simPanelAndButtons(script);
 }
 
 // The plane tests need no particular optics: a 10 x 10 lens array renders
@@ -150,19 +156,7 @@ generator = "plane"
 fps = 10.0
 )" + camera_extra +
          R"(
-[display]
-backend = "sim"
-[display.sim]
-width = 1600
-height = 900
-[buttons]
-backend = "sim"
-[buttons.sim]
-buttons = ["preset1", "preset2", "preset3", "next", "mode"]
-script = """
-)" + script +
-         R"("""
-)";
+)" + simPanelAndButtons(script);
 }
 
 // Focus measure of a reconstruction: gradient energy of its luma over the
