@@ -9,7 +9,7 @@ sanitize=${LENSLET_SANITIZE:-}
 if [ -n "$sanitize" ]; then
   export LENSLET_BUILD_DIR="$root/build-$sanitize"
   export LENSLET_BUILD_TYPE=RelWithDebInfo
-  export LENSLET_BUILD_TARGETS="lenslet_unit_tests lenslet lensletd lenslet_kinect1_fakenect_test"
+  export LENSLET_BUILD_TARGETS="lenslet_unit_tests lenslet lensletd lenslet_kinect1_fakenect_test lenslet_kinect2_hardware_test"
   "$root/scripts/build.sh" -DLENSLET_SANITIZE="$sanitize"
 else
   "$root/scripts/build.sh"

@@ -13,8 +13,9 @@
 
 // x86-64: the decoder is also compiled for AVX2 + FMA (x86-64-v3) and the
 // loader picks that version where the CPU has it (GCC function
-// multi-versioning); the default version is plain SSE2.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// multi-versioning); the default version is plain SSE2. Not under TSan,
+// whose runtime is not yet up when the loader runs the ifunc resolver.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 #define LENSLET_DECODE_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define LENSLET_DECODE_CLONES
