@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <exception>
+#include <memory>
 #include <utility>
+#include <vector>
 
 #include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/kinect2/libusb_transport.h"
@@ -306,8 +308,9 @@ void Kinect2Camera::work(const std::stop_token& stop) {
   const int32_t tolerance_ticks =
       static_cast<int32_t>(options_.pairing_tolerance_ms * 1e6 / static_cast<double>(kNsPerTick));
   std::vector<uint8_t> raw;
-  std::vector<uint8_t> color;
   for (;;) {
+    // Handed on with the frame (RgbdFrame::color_as_sent), so not reused.
+    std::vector<uint8_t> color;
     std::shared_ptr<const Decoding> decoding;
     uint32_t sequence = 0;
     uint32_t timestamp = 0;
@@ -334,7 +337,7 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       }
       raw.swap(pending_raw_);
       have_raw_ = false;
-      color.swap(colors_.front().bytes);
+      color = std::move(colors_.front().bytes);
       colors_.pop_front();
       sequence = raw_sequence_;
       timestamp = raw_timestamp_;
@@ -356,6 +359,7 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       ++stats_.decode_errors;
       continue;
     }
+    frame.color_as_sent = std::make_shared<const std::vector<uint8_t>>(std::move(color));
     frame.camera = decoding->model;
     frame.sequence = sequence;
     frame.timestamp_ns = static_cast<int64_t>(timestamp) * kNsPerTick;

@@ -1,11 +1,16 @@
 #include "hal/replay/recording_reader.h"
 
+#include <cerrno>
 #include <charconv>
+#include <cstring>
 #include <fstream>
+#include <iterator>
+#include <memory>
 #include <stdexcept>
 #include <string_view>
 #include <system_error>
 #include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -54,6 +59,21 @@ bool isInside(std::string_view file, std::string_view subfolder) {
   return true;
 }
 
+// The whole file, unchanged (color_as_sent is kept as the camera sent it).
+Result<std::vector<uint8_t>> readBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return Error{fmt::format("color_as_sent file '{}' cannot be opened: {}", path.string(),
+                             std::strerror(errno))};
+  }
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                             std::istreambuf_iterator<char>());
+  if (in.bad()) {
+    return Error{fmt::format("color_as_sent file '{}': read error", path.string())};
+  }
+  return bytes;
+}
+
 }  // namespace
 
 Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
@@ -77,6 +97,8 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
   }
   std::string line;
   int number = 0;
+  size_t fields = 0;   // of the header, for every row
+  std::string header;  // for messages
   const auto fail = [&](const std::string& what) {
     return Error{fmt::format("{}:{}: {}", csv, number, what)};
   };
@@ -86,17 +108,23 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
       line.pop_back();
     }
     if (number == 1) {
-      if (line != kFramesHeader) {
-        return fail(fmt::format("header is '{}', expected '{}'", line, kFramesHeader));
+      if (line == kFramesHeader) {
+        fields = 6;
+      } else if (line == kFramesHeaderWithoutColorAsSent) {
+        fields = 5;
+      } else {
+        return fail(fmt::format("header is '{}', expected '{}' (or, in older recordings, '{}')",
+                                line, kFramesHeader, kFramesHeaderWithoutColorAsSent));
       }
+      header = line;
       continue;
     }
     if (line.empty()) {
       continue;  // a trailing blank line
     }
     const std::vector<std::string_view> f = splitFields(line);
-    if (f.size() != 5) {
-      return fail(fmt::format("{} field(s), expected 5 ({})", f.size(), kFramesHeader));
+    if (f.size() != fields) {
+      return fail(fmt::format("{} field(s), expected {} ({})", f.size(), fields, header));
     }
     RecordingEntry entry;
     entry.line = number;
@@ -121,8 +149,15 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
     if (!f[4].empty() && !isInside(f[4], kColorFolder)) {
       return fail(fmt::format("color '{}' is not a file under {}/", f[4], kColorFolder));
     }
+    if (fields == 6 && !f[5].empty() && !isInside(f[5], kColorAsSentFolder)) {
+      return fail(
+          fmt::format("color_as_sent '{}' is not a file under {}/", f[5], kColorAsSentFolder));
+    }
     entry.depth_file = f[3];
     entry.color_file = f[4];
+    if (fields == 6) {
+      entry.color_as_sent_file = f[5];
+    }
     reader.entries_.push_back(std::move(entry));
   }
   if (in.bad()) {
@@ -156,6 +191,13 @@ Result<RgbdFrame> RecordingReader::load(size_t i) const {
       return where(color.error());
     }
     frame.color = std::move(color).value();
+  }
+  if (!entry.color_as_sent_file.empty()) {
+    Result<std::vector<uint8_t>> bytes = readBytes(pathOf(entry.color_as_sent_file));
+    if (!bytes) {
+      return where(bytes.error());
+    }
+    frame.color_as_sent = std::make_shared<const std::vector<uint8_t>>(std::move(bytes).value());
   }
   frame.camera = camera_;
   frame.sequence = entry.sequence;

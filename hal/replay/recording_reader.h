@@ -25,7 +25,10 @@ struct RecordingEntry {
   int64_t timestamp_ns = 0;
   std::string depth_file;  // relative to the folder
   std::string color_file;  // relative to the folder; empty: no colour
-  int line = 0;            // in frames.csv, for messages
+  // Relative to the folder; empty: no RgbdFrame::color_as_sent (always so in
+  // recordings made before that column).
+  std::string color_as_sent_file;
+  int line = 0;  // in frames.csv, for messages
 };
 
 // Runs on: any thread; load() may run concurrently with itself (const).
@@ -41,8 +44,9 @@ class RecordingReader {
   size_t size() const { return entries_.size(); }
 
   // Frame i (0-based): depth in millimetres (whole numbers, as stored),
-  // colour decoded to BGR (empty if the frame has none), the recorded
-  // sequence and timestamp, and camera(). Checks the image sizes against
+  // colour decoded to BGR (empty if the frame has none), color_as_sent with
+  // the bytes of its file (null if none), the recorded sequence and
+  // timestamp, and camera(). Checks the image sizes against
   // camera.toml. Throws std::out_of_range for i >= size().
   Result<RgbdFrame> load(size_t i) const;
 

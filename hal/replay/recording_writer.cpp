@@ -38,6 +38,10 @@ cv::Mat depthToMillimetres(const cv::Mat& depth_mm) {
   return out;
 }
 
+bool startsLikeJpeg(std::span<const uint8_t> bytes) {
+  return bytes.size() >= 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
+}
+
 Status writeBytes(const fs::path& path, std::span<const uint8_t> bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
@@ -99,11 +103,16 @@ Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> 
     return Error{fmt::format("recording '{}': frame {} (sequence {}): colour is not CV_8UC3",
                              folder_.string(), index, frame.sequence)};
   }
-  if (!color_jpeg.empty() &&
-      (color_jpeg.size() < 2 || color_jpeg[0] != 0xFF || color_jpeg[1] != 0xD8)) {
+  if (!color_jpeg.empty() && !startsLikeJpeg(color_jpeg)) {
     return Error{
         fmt::format("recording '{}': frame {} (sequence {}): the colour bytes are not a "
                     "JPEG (no FF D8 start marker)",
+                    folder_.string(), index, frame.sequence)};
+  }
+  if (frame.color_as_sent && !startsLikeJpeg(*frame.color_as_sent)) {
+    return Error{
+        fmt::format("recording '{}': frame {} (sequence {}): color_as_sent is not a JPEG "
+                    "(no FF D8 start marker)",
                     folder_.string(), index, frame.sequence)};
   }
   if (!camera_) {
@@ -136,13 +145,29 @@ Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> 
       return s;
     }
   }
-  frames_ << fmt::format("{},{},{},{},{}\n", index, frame.sequence, frame.timestamp_ns, depth_name,
-                         color_name)
+  std::string color_as_sent_name;
+  if (frame.color_as_sent) {
+    // Made with the first frame that needs it, so recordings of cameras
+    // without it have no empty folder.
+    std::error_code ec;
+    const fs::path dir = folder_ / kColorAsSentFolder;
+    fs::create_directories(dir, ec);
+    if (ec) {
+      return Error{fmt::format("cannot create folder '{}': {}", dir.string(), ec.message())};
+    }
+    color_as_sent_name = frameFileName(kColorAsSentFolder, index, "jpg");
+    if (Status s = writeBytes(folder_ / color_as_sent_name, *frame.color_as_sent); !s) {
+      return s;
+    }
+  }
+  frames_ << fmt::format("{},{},{},{},{},{}\n", index, frame.sequence, frame.timestamp_ns,
+                         depth_name, color_name, color_as_sent_name)
           << std::flush;
   if (!frames_) {
     return Error{fmt::format("cannot write '{}'", (folder_ / kFramesFileName).string())};
   }
   count_ = index;
+  color_as_sent_count_ += frame.color_as_sent ? 1 : 0;
   return Ok{};
 }
 

@@ -6,7 +6,9 @@
 // to the nearest millimetre (halves away from zero), values at or above
 // 65535 mm are stored as 65535, and 0, negative or NaN depth as 0 (no depth).
 // Colour is stored losslessly as PNG, unless the caller passes the JPEG bytes
-// the camera sent, which are written unchanged.
+// the camera sent, which are written unchanged. A frame's color_as_sent (the
+// camera's JPEG that its colour was derived from) is kept too, unchanged, as
+// color_as_sent/NNNNNN.jpg.
 //
 // Every frame is complete on disk before its row is added to frames.csv
 // (flushed per row), so a recording that is interrupted keeps every frame
@@ -40,10 +42,13 @@ class RecordingWriter {
   // later frame with another model is refused. depth_mm must be CV_32FC1 and
   // colour CV_8UC3 or empty. color_jpeg, when not empty, must be a JPEG
   // (starts with FF D8); it is written as color/NNNNNN.jpg and frame.color is
-  // not used. Errors name the file.
+  // not used. frame.color_as_sent, when set, must be a JPEG too; it is
+  // written as color_as_sent/NNNNNN.jpg. Errors name the file.
   Status append(const RgbdFrame& frame, std::span<const uint8_t> color_jpeg = {});
 
   size_t frameCount() const { return count_; }
+  // Frames appended with their color_as_sent kept.
+  size_t colorAsSentCount() const { return color_as_sent_count_; }
   const std::filesystem::path& folder() const { return folder_; }
 
  private:
@@ -53,6 +58,7 @@ class RecordingWriter {
   std::ofstream frames_;
   std::optional<CameraModel> camera_;
   size_t count_ = 0;
+  size_t color_as_sent_count_ = 0;
 };
 
 }  // namespace lenslet::hal::replay

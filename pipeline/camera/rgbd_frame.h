@@ -4,6 +4,8 @@
 // them.
 
 #include <cstdint>
+#include <memory>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -17,6 +19,10 @@ struct RgbdFrame {
   CameraModel camera;
   uint64_t sequence = 0;
   int64_t timestamp_ns = 0;
+  // The colour image exactly as the camera sent it (the Kinect v2's
+  // 1920x1080 JPEG) when `color` was derived from it (decoded and
+  // registered); null otherwise. Shared so that copies of frames stay cheap.
+  std::shared_ptr<const std::vector<uint8_t>> color_as_sent;
 };
 
 }  // namespace lenslet

@@ -548,13 +548,14 @@ png_bit_depth() {
 REC=$TMP/rec
 run record --camera sim --frames 3 --out "$REC"
 expect_rc 0
-expect_stdout "recorded 3/3 frames, 0 dropped" "recorded 3 frames in " "to $REC"
-[ "$(sed -n 1p "$REC/frames.csv" 2>/dev/null)" = "index,sequence,timestamp_ns,depth,color" ] ||
-  fail "frames.csv does not start with the header index,sequence,timestamp_ns,depth,color"
+expect_stdout "recorded 3/3 frames, 0 dropped" "recorded 3 frames in " "to $REC" \
+  "; 0 kept the camera's JPEG as sent"
+[ "$(sed -n 1p "$REC/frames.csv" 2>/dev/null)" = "index,sequence,timestamp_ns,depth,color,color_as_sent" ] ||
+  fail "frames.csv does not start with the header index,sequence,timestamp_ns,depth,color,color_as_sent"
 [ "$(wc -l <"$REC/frames.csv" 2>/dev/null | tr -d ' ')" = 4 ] || fail "frames.csv has not 1 + 3 lines"
 for i in 1 2 3; do
   row=$(sed -n "$((i + 1))p" "$REC/frames.csv" 2>/dev/null)
-  echo "$row" | grep -qE "^$i,$((i - 1)),[0-9]+,depth/00000$i\.png,color/00000$i\.png\$" ||
+  echo "$row" | grep -qE "^$i,$((i - 1)),[0-9]+,depth/00000$i\.png,color/00000$i\.png,\$" ||
     fail "frames.csv row $i is '$row'"
   expect_png "$REC/depth/00000$i.png" 512x424
   [ "$(png_bit_depth "$REC/depth/00000$i.png")" = 16 ] || fail "depth/00000$i.png is not 16-bit"

@@ -528,6 +528,33 @@ TEST(HalKinect2Camera, DeliversDecodedRegisteredFramesWithDeviceMetadata) {
   }
 }
 
+TEST(HalKinect2Camera, FramesCarryTheJpegTheDeviceSent) {
+  auto sim = std::make_shared<SimulatedKinect2>(scene().content);
+  hal::SteadyClock clock;
+  k2::Kinect2Camera camera(clock, sim, cameraOptions());
+  ASSERT_TRUE(camera.start().ok());
+  const std::vector<hal::CameraMessage> messages =
+      takeUntil(camera, [](const auto& m) { return framesIn(m) >= 2; });
+  const k2::Kinect2CameraStats stats = camera.kinect2Stats();
+  camera.stop();
+  ASSERT_GE(framesIn(messages), 2u) << describe(stats);
+  std::vector<const std::vector<uint8_t>*> buffers;
+  for (const hal::CameraMessage& m : messages) {
+    const auto* frame = std::get_if<RgbdFrame>(&m);
+    if (frame == nullptr) {
+      continue;
+    }
+    ASSERT_NE(frame->color_as_sent, nullptr) << "frame " << frame->sequence;
+    // Byte for byte the JPEG of the colour stream, not a re-encoding of the
+    // registered colour.
+    EXPECT_TRUE(*frame->color_as_sent == scene().content.jpeg) << "frame " << frame->sequence;
+    buffers.push_back(frame->color_as_sent.get());
+  }
+  // Each frame holds the JPEG paired with it, not one shared buffer that a
+  // later frame could change.
+  EXPECT_NE(buffers[0], buffers[1]);
+}
+
 TEST(HalKinect2Camera, UnplugReportsDisconnectedAndReplugResumes) {
   auto sim = std::make_shared<SimulatedKinect2>(content());
   k2::Kinect2CameraOptions options = cameraOptions();

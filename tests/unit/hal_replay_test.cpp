@@ -245,10 +245,11 @@ TEST_F(HalReplay, SyntheticFramesComeBackExactly) {
       {7, 1000 * kMs}, {8, 1033 * kMs}, {10, 1100 * kMs}};
   recordSynthetic(folder, at);
   EXPECT_EQ(readText(folder / "frames.csv"),
-            "index,sequence,timestamp_ns,depth,color\n"
-            "1,7,1000000000,depth/000001.png,color/000001.png\n"
-            "2,8,1033000000,depth/000002.png,color/000002.png\n"
-            "3,10,1100000000,depth/000003.png,color/000003.png\n");
+            "index,sequence,timestamp_ns,depth,color,color_as_sent\n"
+            "1,7,1000000000,depth/000001.png,color/000001.png,\n"
+            "2,8,1033000000,depth/000002.png,color/000002.png,\n"
+            "3,10,1100000000,depth/000003.png,color/000003.png,\n");
+  EXPECT_FALSE(fs::exists(folder / "color_as_sent"));  // made only when a frame needs it
 
   Result<RecordingReader> reader = RecordingReader::open(folder);
   ASSERT_TRUE(reader.ok()) << reader.error().message;
@@ -263,6 +264,7 @@ TEST_F(HalReplay, SyntheticFramesComeBackExactly) {
     EXPECT_TRUE(sameMat(frame->depth_mm, roundedMillimetres(original.depth_mm))) << i;
     EXPECT_FALSE(sameMat(frame->depth_mm, original.depth_mm)) << "the test needs sub-mm depth";
     EXPECT_TRUE(sameMat(frame->color, original.color)) << i;
+    EXPECT_EQ(frame->color_as_sent, nullptr) << i;
   }
 }
 
@@ -293,6 +295,160 @@ TEST_F(HalReplay, JpegColourIsKeptAsItCame) {
   EXPECT_EQ(writer->frameCount(), 2u);
 }
 
+// A JPEG that is not the frame's colour (as the Kinect v2's 1920x1080 JPEG is
+// not its registered 512x424 colour), different per frame.
+std::shared_ptr<const std::vector<uint8_t>> cameraJpeg(uint64_t sequence) {
+  cv::Mat big(3 * kHeight, 2 * kWidth, CV_8UC3);
+  for (int y = 0; y < big.rows; ++y) {
+    for (int x = 0; x < big.cols; ++x) {
+      big.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(static_cast<uint8_t>(x * 7 + sequence * 40), static_cast<uint8_t>(y * 5), 200);
+    }
+  }
+  std::vector<uint8_t> jpeg;
+  EXPECT_TRUE(cv::imencode(".jpg", big, jpeg));
+  return std::make_shared<const std::vector<uint8_t>>(std::move(jpeg));
+}
+
+RgbdFrame frameWithColorAsSent(uint64_t sequence, int64_t timestamp_ns) {
+  RgbdFrame frame = syntheticFrame(sequence, timestamp_ns);
+  frame.color_as_sent = cameraJpeg(sequence);
+  return frame;
+}
+
+// Every file of a recording folder, by relative path, with its bytes.
+std::vector<std::pair<std::string, std::vector<uint8_t>>> folderFiles(const fs::path& folder) {
+  std::vector<std::pair<std::string, std::vector<uint8_t>>> files;
+  for (const fs::directory_entry& e : fs::recursive_directory_iterator(folder)) {
+    if (e.is_regular_file()) {
+      files.emplace_back(fs::relative(e.path(), folder).generic_string(), fileBytes(e.path()));
+    }
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+TEST_F(HalReplay, ColourAsSentIsKeptByteExactBesideTheColour) {
+  const fs::path folder = root_ / "rec";
+  Result<RecordingWriter> writer = RecordingWriter::create(folder);
+  ASSERT_TRUE(writer.ok()) << writer.error().message;
+  const RgbdFrame first = frameWithColorAsSent(3, 5 * kMs);
+  const RgbdFrame second = syntheticFrame(4, 6 * kMs);  // without: an empty field
+  const RgbdFrame third = frameWithColorAsSent(5, 7 * kMs);
+  ASSERT_NE(*first.color_as_sent, *third.color_as_sent) << "the test needs distinct JPEGs";
+  for (const RgbdFrame* f : {&first, &second, &third}) {
+    const Status s = writer->append(*f);
+    ASSERT_TRUE(s.ok()) << s.error().message;
+  }
+  EXPECT_EQ(writer->colorAsSentCount(), 2u);
+
+  EXPECT_EQ(readText(folder / "frames.csv"),
+            "index,sequence,timestamp_ns,depth,color,color_as_sent\n"
+            "1,3,5000000,depth/000001.png,color/000001.png,color_as_sent/000001.jpg\n"
+            "2,4,6000000,depth/000002.png,color/000002.png,\n"
+            "3,5,7000000,depth/000003.png,color/000003.png,color_as_sent/000003.jpg\n");
+  EXPECT_EQ(fileBytes(folder / "color_as_sent/000001.jpg"), *first.color_as_sent);
+  EXPECT_EQ(fileBytes(folder / "color_as_sent/000003.jpg"), *third.color_as_sent);
+  EXPECT_FALSE(fs::exists(folder / "color_as_sent/000002.jpg"));
+
+  Result<RecordingReader> reader = RecordingReader::open(folder);
+  ASSERT_TRUE(reader.ok()) << reader.error().message;
+  ASSERT_EQ(reader->size(), 3u);
+  size_t i = 0;
+  for (const RgbdFrame* f : {&first, &second, &third}) {
+    Result<RgbdFrame> back = reader->load(i++);
+    ASSERT_TRUE(back.ok()) << back.error().message;
+    EXPECT_TRUE(sameMat(back->color, f->color)) << i;  // the PNG colour is still exact
+    if (f->color_as_sent) {
+      ASSERT_NE(back->color_as_sent, nullptr) << i;
+      EXPECT_EQ(*back->color_as_sent, *f->color_as_sent) << i;
+    } else {
+      EXPECT_EQ(back->color_as_sent, nullptr) << i;
+    }
+  }
+
+  // A color_as_sent that is not a JPEG is refused, and nothing is listed.
+  RgbdFrame png_as_sent = syntheticFrame(6, 8 * kMs);
+  png_as_sent.color_as_sent =
+      std::make_shared<const std::vector<uint8_t>>(std::vector<uint8_t>{0x89, 'P', 'N', 'G'});
+  const Status refused = writer->append(png_as_sent);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.error().message.find("color_as_sent is not a JPEG"), std::string::npos)
+      << refused.error().message;
+  EXPECT_EQ(writer->frameCount(), 3u);
+
+  // A listed file that has gone is an error at its frame, naming file and line.
+  fs::remove(folder / "color_as_sent/000003.jpg");
+  Result<RgbdFrame> gone = reader->load(2);
+  ASSERT_FALSE(gone.ok());
+  EXPECT_EQ(gone.error().message.rfind((folder / "frames.csv").string() + ":4: ", 0), 0u)
+      << gone.error().message;
+  EXPECT_NE(gone.error().message.find((folder / "color_as_sent/000003.jpg").string()),
+            std::string::npos)
+      << gone.error().message;
+}
+
+TEST_F(HalReplay, AFramesCsvWithoutTheColorAsSentColumnStillReads) {
+  const fs::path folder = root_ / "rec";
+  recordSynthetic(folder, {{0, 0}, {1, 10 * kMs}});
+  // As recordings were written before the column existed.
+  writeText(folder / "frames.csv",
+            "index,sequence,timestamp_ns,depth,color\n"
+            "1,0,0,depth/000001.png,color/000001.png\n"
+            "2,1,10000000,depth/000002.png,\n");
+  Result<RecordingReader> reader = RecordingReader::open(folder);
+  ASSERT_TRUE(reader.ok()) << reader.error().message;
+  ASSERT_EQ(reader->size(), 2u);
+  EXPECT_EQ(reader->entries()[0].color_file, "color/000001.png");
+  EXPECT_EQ(reader->entries()[1].color_file, "");
+  Result<RgbdFrame> first = reader->load(0);
+  ASSERT_TRUE(first.ok()) << first.error().message;
+  EXPECT_TRUE(sameMat(first->color, syntheticFrame(0, 0).color));
+  EXPECT_EQ(first->color_as_sent, nullptr);
+  Result<RgbdFrame> second = reader->load(1);
+  ASSERT_TRUE(second.ok()) << second.error().message;
+  EXPECT_TRUE(second->color.empty());
+  EXPECT_EQ(second->sequence, 1u);
+}
+
+TEST_F(HalReplay, RecordReplayRecordGivesIdenticalFiles) {
+  const fs::path first = root_ / "first";
+  {
+    Result<RecordingWriter> writer = RecordingWriter::create(first);
+    ASSERT_TRUE(writer.ok()) << writer.error().message;
+    ASSERT_TRUE(writer->append(frameWithColorAsSent(0, 0)).ok());
+    ASSERT_TRUE(writer->append(syntheticFrame(1, 10 * kMs)).ok());
+    ASSERT_TRUE(writer->append(frameWithColorAsSent(2, 20 * kMs)).ok());
+  }
+  ReplayOptions options;
+  options.loop = false;
+  SimulatedClock clock(0);
+  std::unique_ptr<ReplayCamera> replay = openReplay(clock, first, options);
+  ASSERT_TRUE(replay);
+  ASSERT_TRUE(replay->start().ok());
+  Seen seen;
+  followTo(clock, *replay, seen, kNsPerSecond);
+  replay->stop();
+  ASSERT_EQ(seen.frames.size(), 3u);
+  ASSERT_NE(seen.frames[0].color_as_sent, nullptr);
+  EXPECT_EQ(*seen.frames[0].color_as_sent, *cameraJpeg(0));
+  EXPECT_EQ(seen.frames[1].color_as_sent, nullptr);
+
+  const fs::path again = root_ / "again";
+  Result<RecordingWriter> writer = RecordingWriter::create(again);
+  ASSERT_TRUE(writer.ok()) << writer.error().message;
+  Result<RecordingReader> recorded = RecordingReader::open(first);
+  ASSERT_TRUE(recorded.ok()) << recorded.error().message;
+  for (size_t i = 0; i < seen.frames.size(); ++i) {
+    // Replay retimes frames to its clock; the recorded times are put back so
+    // that frames.csv can be compared too.
+    RgbdFrame f = seen.frames[i];
+    f.timestamp_ns = recorded->entries()[i].timestamp_ns;
+    ASSERT_TRUE(writer->append(f).ok());
+  }
+  EXPECT_EQ(folderFiles(again), folderFiles(first));
+}
+
 TEST_F(HalReplay, WriterRefusesANonEmptyFolderAndASecondCamera) {
   const fs::path folder = root_ / "rec";
   fs::create_directories(folder);
@@ -318,6 +474,8 @@ TEST_F(HalReplay, MalformedFramesCsvNamesFileAndLine) {
   recordSynthetic(folder, {{0, 0}, {1, 10 * kMs}});
   const std::string header = "index,sequence,timestamp_ns,depth,color\n";
   const std::string good = "1,0,0,depth/000001.png,color/000001.png\n";
+  const std::string header6 = "index,sequence,timestamp_ns,depth,color,color_as_sent\n";
+  const std::string good6 = "1,0,0,depth/000001.png,color/000001.png,\n";
   struct Case {
     std::string text;
     int line;
@@ -334,6 +492,14 @@ TEST_F(HalReplay, MalformedFramesCsvNamesFileAndLine) {
        3, "before the previous row's 50"},
       {header + good + "2,1,10,depth/../../etc/passwd,\n", 3, "not a file under depth/"},
       {header + good + "2,1,10,depth/000002.png,/tmp/x.png\n", 3, "not a file under color/"},
+      // An old five-column header with a sixth field in a row.
+      {header + good + "2,1,10,depth/000002.png,color/000002.png,\n", 3, "6 field(s), expected 5"},
+      // The six-column header: every row has six fields, the last under color_as_sent/.
+      {header6 + good6 + "2,1,10,depth/000002.png,color/000002.png\n", 3, "5 field(s), expected 6"},
+      {header6 + good6 + "2,1,10,depth/000002.png,color/000002.png,color/000002.png\n", 3,
+       "color_as_sent 'color/000002.png' is not a file under color_as_sent/"},
+      {header6 + "1,0,0,depth/000001.png,color/000001.png,color_as_sent/../../x.jpg\n", 2,
+       "not a file under color_as_sent/"},
   };
   const std::string csv = (folder / "frames.csv").string();
   for (const Case& c : cases) {

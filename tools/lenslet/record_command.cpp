@@ -267,9 +267,10 @@ int runRecord(const RecordOptions& o) {
   }
   fmt::print(
       "{}recorded {} frames in {:.1f} s to {} ({} dropped in the mailbox, {} missing in sequence "
-      "gaps, {} stalls, {} disconnects)\n",
+      "gaps, {} stalls, {} disconnects); {} kept the camera's JPEG as sent\n",
       g_interrupted ? "interrupted: " : "", writer->frameCount(), elapsed(), o.out,
-      stats.dropped_in_mailbox, stats.frames_missing, stats.stalls, stats.disconnects);
+      stats.dropped_in_mailbox, stats.frames_missing, stats.stalls, stats.disconnects,
+      writer->colorAsSentCount());
   return kExitOk;
 }
 
