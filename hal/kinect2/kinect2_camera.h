@@ -7,6 +7,8 @@
 // and the colour registered to it, both 512x424, un-mirrored, with the
 // camera model of the device's own parameters. The frame's sequence is the
 // depth footer's, its timestamp the depth footer's (0.125 ms ticks) in ns.
+// The 1920x1080 JPEG that was paired and decoded for the frame comes along
+// unchanged as RgbdFrame::color_as_sent (so that a recording can keep it).
 //
 // Threads: the event thread only copies (newest raw depth wins, the last few
 // colour JPEGs are kept); the worker decodes and delivers; a supervisor
@@ -19,8 +21,9 @@
 //   bilateral_filter = true      # depth decoder's joint bilateral filter
 //   edge_aware_filter = true     # depth decoder's edge-aware filter and range clip
 //   max_depth_mm = 4500.0        # 600 .. 12000
-//   pairing_tolerance_ms = 20.0  # colour and depth pair if their timestamps differ by no more; 0
-//   .. 100 stall_timeout_ms = 300       # base-class stall detection, 1 .. 60000
+//   pairing_tolerance_ms = 20.0  # 0 .. 100: colour and depth pair if their
+//                                # timestamps differ by no more
+//   stall_timeout_ms = 300       # base-class stall detection, 1 .. 60000
 
 #include <condition_variable>
 #include <cstdint>
