@@ -90,6 +90,7 @@ void RenderWorker::run(std::stop_token stop) {
     out.camera_sequence = job.frame.sequence;
     out.camera_timestamp_ns = job.frame.timestamp_ns;
     out.depth_mm = job.depth_mm;
+    out.preset_name = job.preset_name;
     out.method = job.method;
     try {
       if (config || !renderer) {

@@ -31,8 +31,9 @@ struct RenderJob {
   RgbdFrame frame;
   ModelMethod method = ModelMethod::Polygon;
   double depth_mm = 43.0;  // the preset's central plane
-  bool mirror = false;     // show the subject as in a mirror
-  uint64_t id = 0;         // the service's job number
+  std::string preset_name;
+  bool mirror = false;  // show the subject as in a mirror
+  uint64_t id = 0;      // the service's job number
 };
 
 struct RenderedEia {
@@ -42,6 +43,7 @@ struct RenderedEia {
   uint64_t camera_sequence = 0;
   int64_t camera_timestamp_ns = 0;
   double depth_mm = 0;
+  std::string preset_name;  // the preset the job was rendered for
   ModelMethod method = ModelMethod::Polygon;
   std::optional<std::string> error;  // the renderer failed on this frame; eia is empty
 };

@@ -134,19 +134,25 @@ Status Service::setUpDisplay() {
   logInfo("display: {} set; EIA {}x{} at ({}, {})", chosen->name, eia_rect_.width, eia_rect_.height,
           eia_rect_.x, eia_rect_.y);
   panel_.create(height, width, CV_8UC3);
-  const auto& bg = config_.render.background_rgb;
-  panel_.setTo(cv::Scalar(bg[2], bg[1], bg[0]));
+  layOutPanel(true);
+  display_up_ = true;
+  display_fault_.clear();
+  return Ok{};
+}
+
+void Service::layOutPanel(bool clear) {
+  if (clear) {
+    const auto& bg = config_.render.background_rgb;
+    panel_.setTo(cv::Scalar(bg[2], bg[1], bg[0]));
+  }
   status_rect_.reset();
   if (config_.service.status_panel) {
     status_rect_ = statusArea(panel_.size(), eia_rect_);
     if (!status_rect_) {
-      logWarning("status panel: no room beside the lens array on a {}x{} panel; not shown", width,
-                 height);
+      logWarning("status panel: no room beside the lens array on a {}x{} panel; not shown",
+                 panel_.cols, panel_.rows);
     }
   }
-  display_up_ = true;
-  display_fault_.clear();
-  return Ok{};
 }
 
 void Service::startButtons() {
@@ -296,9 +302,7 @@ void Service::onCameraState(const hal::CameraStateChange& change) {
       camera_reason_.clear();
       retry_delay_ns_ = 0;
       retry_timer_->disarm();
-      if (!camera_streamed_ || change.reason.empty()) {
-        logInfo("camera: streaming");
-      }
+      logInfo("camera: streaming");
       camera_streamed_ = true;
       last_camera_frame_ns_ = clock_.nowNs();
       sendReadyIfUp();
@@ -345,6 +349,7 @@ void Service::submitRender() {
   job.frame = *last_frame_;  // kept for re-rendering on a preset change
   job.method = controls_.method();
   job.depth_mm = controls_.preset().depth_mm;
+  job.preset_name = controls_.preset().name;
   job.mirror = config_.service.mirror;
   job.id = ++next_job_;
   if (render_started_ns_ < 0) {
@@ -371,13 +376,7 @@ void Service::onRendered() {
   eia_ = std::move(rendered->eia);
   eia_depth_mm_ = rendered->depth_mm;
   eia_method_ = rendered->method;
-  eia_preset_name_ = controls_.preset().name;
-  for (const DepthPreset& p : config_.presets) {
-    if (p.depth_mm == rendered->depth_mm) {
-      eia_preset_name_ = p.name;
-      break;
-    }
-  }
+  eia_preset_name_ = std::move(rendered->preset_name);
   present(true);
 }
 
@@ -444,7 +443,6 @@ void Service::onFlips() {
     }
     display_fault_.clear();
     last_flip_ns_ = flip->timestamp_ns;
-    ++flips_;
     if (record == in_flight_.end()) {
       continue;
     }
@@ -638,10 +636,10 @@ void Service::logCounters() {
   const hal::DisplayStats& d = display_->stats();
   std::string line = fmt::format(
       "counters: camera {} received, {} dropped (consumer slow), {} missing in {} gaps, {} "
-      "stalls, {} disconnects; render {} done, {} replaced, {} failed; display {} flips, {} "
-      "replaced, {} commit failures",
+      "stalls, {} disconnects, {} held back while frozen; render {} done, {} replaced, {} "
+      "failed; display {} flips, {} replaced, {} commit failures",
       c.received, c.dropped_in_mailbox, c.frames_missing, c.sequence_gaps, c.stalls, c.disconnects,
-      r.rendered, r.replaced, r.failed, d.flips, d.replaced, d.commit_failures);
+      frozen_skipped_, r.rendered, r.replaced, r.failed, d.flips, d.replaced, d.commit_failures);
   if (line != last_counters_) {
     logInfo("{}", line);
     last_counters_ = std::move(line);
@@ -665,7 +663,7 @@ void Service::updateStatus() {
   if (camera_fault && !camera_reason_.empty()) {
     camera += " - " + camera_reason_;
   }
-  if (camera_state_ == hal::CameraState::Disconnected && retry_timer_) {
+  if (camera_state_ == hal::CameraState::Disconnected) {
     const int64_t in = retry_at_ns_ - clock_.nowNs();
     camera += in > 0 ? fmt::format(", retry in {:.1f} s", static_cast<double>(in) / 1e9)
                      : std::string(", retrying");
@@ -725,16 +723,12 @@ void Service::reload() {
   config_ = std::move(*next);
   controls_.reconfigure(config_);
   worker_->reconfigure(config_);
-  if (new_rect != eia_rect_) {
+  const bool moved = new_rect != eia_rect_;
+  if (moved) {
     eia_rect_ = new_rect;
     eia_.release();
-    const auto& bg = config_.render.background_rgb;
-    panel_.setTo(cv::Scalar(bg[2], bg[1], bg[0]));
   }
-  status_rect_.reset();
-  if (config_.service.status_panel) {
-    status_rect_ = statusArea(panel_.size(), eia_rect_);
-  }
+  layOutPanel(moved);
   logInfo("SIGHUP: configuration reloaded from {}; preset {} ({})", config_.source,
           controls_.preset().name, formatDepth(controls_.preset().depth_mm));
   updateStatus();

@@ -124,6 +124,9 @@ class Service {
   void shutDown();
 
   Status setUpDisplay();
+  // Fills the panel with the background (if `clear`) and places the status
+  // panel beside the EIA rectangle.
+  void layOutPanel(bool clear);
   void startButtons();
   void tryStartCamera();
   void armCameraRetry(const std::string& why);
@@ -204,7 +207,6 @@ class Service {
   std::string last_counters_;
   StatusLines status_;
   uint64_t presented_ = 0;  // flips that showed a newly rendered EIA
-  uint64_t flips_ = 0;      // every flip, status refreshes included
   uint64_t watchdog_pings_ = 0;
   uint64_t frozen_skipped_ = 0;
 };

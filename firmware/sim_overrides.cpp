@@ -21,6 +21,14 @@ void setIfAbsent(toml::table& t, std::string_view key, auto value) {
   }
 }
 
+// Chooses `backend`, whose table the document now has.
+void useBackend(BackendChoice& choice, const std::string& backend) {
+  choice.backend = backend;
+  if (std::find(choice.tables.begin(), choice.tables.end(), backend) == choice.tables.end()) {
+    choice.tables.push_back(backend);
+  }
+}
+
 // --scene NAME: a path as given, else a scene file shipped with Lenslet
 // (sim/scenes/NAME.toml, installed or in the source tree), else a built-in
 // scene's name, which the simulated Kinect v2 resolves itself.
@@ -88,10 +96,7 @@ Result<UnitConfig> applySimOverrides(UnitConfig config, const SimOverrides& sim)
   }
 
   for (BackendChoice* choice : {&s.camera, &s.display, &s.buttons}) {
-    choice->backend = "sim";
-    if (std::find(choice->tables.begin(), choice->tables.end(), "sim") == choice->tables.end()) {
-      choice->tables.push_back("sim");
-    }
+    useBackend(*choice, "sim");
   }
   config.document = std::make_shared<const toml::table>(std::move(doc));
   return config;
@@ -110,11 +115,7 @@ UnitConfig withReplayFolder(UnitConfig config, const std::filesystem::path& fold
   toml::table doc = config.document ? *config.document : toml::table{};
   subTable(subTable(doc, "camera"), "replay")
       .insert_or_assign("folder", std::filesystem::absolute(folder).string());
-  BackendChoice& camera = config.service.camera;
-  camera.backend = "replay";
-  if (std::find(camera.tables.begin(), camera.tables.end(), "replay") == camera.tables.end()) {
-    camera.tables.push_back("replay");
-  }
+  useBackend(config.service.camera, "replay");
   config.document = std::make_shared<const toml::table>(std::move(doc));
   return config;
 }
