@@ -2,9 +2,11 @@
 
 #include <utility>
 
-#include "hal/kinect2/byte_io.h"
+#include "pipeline/kinect2/byte_io.h"
 
 namespace lenslet::hal::kinect2 {
+
+using namespace lenslet::kinect2::byte_io;
 
 std::vector<uint8_t> encodeColorFrame(std::span<const uint8_t> jpeg, uint32_t sequence,
                                       uint32_t timestamp, uint32_t filler) {

@@ -3,9 +3,11 @@
 #include <cstdio>
 #include <utility>
 
-#include "hal/kinect2/byte_io.h"
+#include "pipeline/kinect2/byte_io.h"
 
 namespace lenslet::hal::kinect2 {
+
+using namespace lenslet::kinect2::byte_io;
 namespace {
 
 Command make(uint32_t id, std::vector<uint32_t> params, uint32_t max_bytes, uint32_t min_bytes,

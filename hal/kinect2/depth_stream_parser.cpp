@@ -4,9 +4,11 @@
 #include <cstring>
 #include <utility>
 
-#include "hal/kinect2/byte_io.h"
+#include "pipeline/kinect2/byte_io.h"
 
 namespace lenslet::hal::kinect2 {
+
+using namespace lenslet::kinect2::byte_io;
 
 std::vector<uint8_t> encodeDepthFooter(const DepthSubImageFooter& footer) {
   std::vector<uint8_t> bytes(kSubImageFooterBytes, 0);

@@ -1,8 +1,10 @@
 #include "hal/kinect2/device_info.h"
 
-#include "hal/kinect2/byte_io.h"
+#include "pipeline/kinect2/byte_io.h"
 
 namespace lenslet::hal::kinect2 {
+
+using namespace lenslet::kinect2::byte_io;
 
 std::string FirmwareVersion::toString() const {
   return std::to_string(major) + "." + std::to_string(minor) + "." + std::to_string(revision) +

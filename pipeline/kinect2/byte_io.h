@@ -1,13 +1,14 @@
 #pragma once
-// Little-endian reads and writes at any offset (the Kinect's layouts are
-// little-endian and often unaligned).
+// Little-endian reads and writes at any offset (the Kinect v2's layouts are
+// little-endian and often unaligned), for the parameter responses here and
+// the driver's protocol and stream parsers (hal/kinect2/).
 
 #include <cstdint>
 #include <cstring>
 #include <span>
 #include <vector>
 
-namespace lenslet::hal::kinect2 {
+namespace lenslet::kinect2::byte_io {
 
 inline uint32_t readU32(std::span<const uint8_t> bytes, size_t offset) {
   return static_cast<uint32_t>(bytes[offset]) | static_cast<uint32_t>(bytes[offset + 1]) << 8 |
@@ -44,4 +45,4 @@ inline void appendU32(std::vector<uint8_t>& bytes, uint32_t value) {
   }
 }
 
-}  // namespace lenslet::hal::kinect2
+}  // namespace lenslet::kinect2::byte_io
