@@ -72,4 +72,6 @@ endif()
 install(FILES config/lenslet.toml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lenslet)
 install(DIRECTORY config/cameras DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
 install(DIRECTORY sim/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
+# The real Kinect v2 frame that `lenslet bench` renders, with its licence.
+install(DIRECTORY tests/data/rgbd/kinect2-overhead DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet/rgbd)
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -24,11 +24,19 @@ std::vector<uint8_t> benchmarkFrame(const DepthCameraParams& params, const P0Tab
   return encodeRawDepth(depth, amplitude, params, p0);
 }
 
-void decodeFrame(benchmark::State& state, bool filters) {
+void decodeFrame(benchmark::State& state, bool filters, DecoderLoops loops) {
+  if (!decoderLoopsAvailable(loops)) {
+    state.SkipWithError("this CPU has no AVX2");
+    return;
+  }
   const DepthCameraParams params = typicalDepthCameraParams();
   const P0Tables p0 = syntheticP0Tables(42);
   const std::vector<uint8_t> raw = benchmarkFrame(params, p0);
-  const DepthDecoder decoder(params, p0, DepthDecoderOptions{filters, filters});
+  DepthDecoderOptions options;
+  options.loops = loops;
+  options.bilateral_filter = filters;
+  options.edge_aware_filter = filters;
+  const DepthDecoder decoder(params, p0, options);
   for (auto _ : state) {
     DecodedDepth out = decoder.decode(raw);
     benchmark::DoNotOptimize(out.depth_mm.data);
@@ -37,15 +45,25 @@ void decodeFrame(benchmark::State& state, bool filters) {
   state.SetItemsProcessed(state.iterations());  // frames
 }
 
+// Auto is what the unit runs; the pinned builds give the AVX2 / SSE2 ratio
+// in one run.
 void BM_Kinect2DepthDecode_FiltersOn(benchmark::State& state) {
-  decodeFrame(state, true);
+  decodeFrame(state, true, DecoderLoops::Auto);
 }
 void BM_Kinect2DepthDecode_FiltersOff(benchmark::State& state) {
-  decodeFrame(state, false);
+  decodeFrame(state, false, DecoderLoops::Auto);
+}
+void BM_Kinect2DepthDecode_FiltersOn_Baseline(benchmark::State& state) {
+  decodeFrame(state, true, DecoderLoops::Baseline);
+}
+void BM_Kinect2DepthDecode_FiltersOn_Avx2(benchmark::State& state) {
+  decodeFrame(state, true, DecoderLoops::Avx2);
 }
 
 BENCHMARK(BM_Kinect2DepthDecode_FiltersOn)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Kinect2DepthDecode_FiltersOff)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Kinect2DepthDecode_FiltersOn_Baseline)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Kinect2DepthDecode_FiltersOn_Avx2)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace lenslet::kinect2

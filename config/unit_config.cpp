@@ -543,6 +543,26 @@ void readRender(TableReader& t, UnitConfig& c) {
   t.choice<Pickup>("pickup", {{"orthoscopic", Pickup::Orthoscopic}, {"direct", Pickup::Direct}},
                    c.render.pickup);
   t.integer("threads", 0, 256, "0 = one per online core", c.render.threads);
+  t.choice<EmbreeIsa>("embree_isa",
+                      {{"auto", EmbreeIsa::Auto},
+                       {"sse4.2", EmbreeIsa::Sse42},
+                       {"avx", EmbreeIsa::Avx},
+                       {"avx2", EmbreeIsa::Avx2},
+                       {"avx512", EmbreeIsa::Avx512}},
+                      c.render.embree_isa);
+  // A unit may be configured for kernels its CPU cannot run: refused here,
+  // with what the CPU does offer, rather than ending in SIGILL at the first
+  // frame.
+  if (!t.config().failed() && !cpuOffersEmbreeIsa(c.render.embree_isa)) {
+    std::string offered;
+    for (EmbreeIsa isa : embreeIsasOfThisCpu()) {
+      offered += (offered.empty() ? "\"" : ", \"") + std::string(embreeIsaName(isa)) + "\"";
+    }
+    t.fail(t.lineOf("embree_isa"), t.dotted("embree_isa") + " = \"" +
+                                       std::string(embreeIsaName(c.render.embree_isa)) +
+                                       "\" is not offered by this CPU; it offers \"auto\"" +
+                                       (offered.empty() ? "" : ", " + offered));
+  }
 }
 
 void readPresets(TableReader& t, UnitConfig& c) {

@@ -14,7 +14,3 @@ add_executable(lensletd main.cpp)
 target_link_libraries(lensletd PRIVATE lenslet_firmware lenslet_hal_hardware lenslet_sim_hal
   CLI11::CLI11 lenslet_warnings lenslet_options)
 install(TARGETS lensletd RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
-# Where --sim finds the shipped scene files by name.
-target_compile_definitions(lenslet_firmware PRIVATE
-  LENSLET_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/lenslet"
-  LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

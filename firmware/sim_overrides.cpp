@@ -5,6 +5,8 @@
 #include <system_error>
 #include <vector>
 
+#include "pipeline/core/shipped_files.h"
+
 namespace lenslet::firmware {
 namespace {
 
@@ -37,13 +39,9 @@ std::string resolveScene(const std::string& scene) {
   if (std::filesystem::is_regular_file(scene, ec)) {
     return std::filesystem::absolute(scene).string();
   }
-  for (const std::filesystem::path& dir :
-       {std::filesystem::path(LENSLET_DATA_DIR) / "scenes",
-        std::filesystem::path(LENSLET_SOURCE_DIR) / "sim" / "scenes"}) {
-    const auto file = dir / (scene + ".toml");
-    if (std::filesystem::is_regular_file(file, ec)) {
-      return file.string();
-    }
+  if (auto file = findShipped(ShippedKind::Scenes, scene + ".toml");
+      file && std::filesystem::is_regular_file(*file, ec)) {
+    return file->string();
   }
   return scene;
 }

@@ -12,3 +12,8 @@ target_link_libraries(lenslet_pipeline INTERFACE lenslet_options)
 # errno nor the FP exception flags).
 set_source_files_properties(kinect2/depth_decoder.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+
+# Where the shipped files (camera files, scenes, the benchmark's frame) are
+# looked for: core/shipped_files.cpp alone needs the paths.
+set_source_files_properties(core/shipped_files.cpp PROPERTIES COMPILE_DEFINITIONS
+  "LENSLET_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";LENSLET_BINARY_DIR=\"${PROJECT_BINARY_DIR}\";LENSLET_INSTALL_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/lenslet\"")

@@ -5,7 +5,6 @@ add_library(lenslet_sim_world STATIC ${LENSLET_SIM_WORLD_SOURCES})
 target_include_directories(lenslet_sim_world PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lenslet_sim_world PUBLIC lenslet_pipeline tomlplusplus::tomlplusplus
   PRIVATE lenslet_warnings lenslet_options)
-target_compile_definitions(lenslet_sim_world PRIVATE LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 file(GLOB LENSLET_SIM_HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/hal/*.cpp)
 add_library(lenslet_sim_hal STATIC ${LENSLET_SIM_HAL_SOURCES})

@@ -10,15 +10,16 @@ target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
 if(TARGET lenslet_sim_kinect2_usb)
   target_link_libraries(lenslet_unit_tests PRIVATE lenslet_sim_kinect2_usb)
 endif()
-# Tests find the shared data and our camera files through these.
+# Tests find the repository's test data (tests/data) and our camera files
+# through these; nothing outside the repository is read.
 target_compile_definitions(lenslet_unit_tests PRIVATE
   LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  LENSLET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+  LENSLET_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 gtest_discover_tests(lenslet_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
 # End-to-end tests of the lenslet command line (tests/cli/lenslet_cli_test.sh).
 add_test(NAME lenslet_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lenslet_cli_test.sh
-  $<TARGET_FILE:lenslet> ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/../shared/data)
+  $<TARGET_FILE:lenslet> ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests/data)
 set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 300)
 
 # The paper's evaluation on the simulated Kinect v2, reduced for CI.

@@ -11,14 +11,16 @@
 
 #include "pipeline/kinect2/depth_model.h"
 
-// x86-64: the decoder is also compiled for AVX2 + FMA (x86-64-v3) and the
-// loader picks that version where the CPU has it (GCC function
-// multi-versioning); the default version is plain SSE2. Not under TSan,
-// whose runtime is not yet up when the loader runs the ifunc resolver.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
-#define LENSLET_DECODE_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+// x86-64: the loops are compiled twice, for baseline x86-64 (SSE2) and for
+// AVX2 + FMA (the x86-64-v3 level), and the constructor picks one from the
+// CPU's features. An explicit choice, not an ifunc: tests can run both on
+// one machine, and it works under TSan, whose runtime is not up when the
+// loader runs ifunc resolvers.
+#if defined(__x86_64__) && defined(__GNUC__)
+#define LENSLET_DECODER_HAS_AVX2 1
+#define LENSLET_TARGET_AVX2 __attribute__((target("avx2,fma,bmi,bmi2,lzcnt,movbe,f16c,popcnt")))
 #else
-#define LENSLET_DECODE_CLONES
+#define LENSLET_DECODER_HAS_AVX2 0
 #endif
 
 namespace lenslet::kinect2 {
@@ -243,6 +245,12 @@ struct DepthDecoder::Scratch {
 DepthDecoder::DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
                            DepthDecoderOptions options, double p0_phase_scale)
     : options_(options), scratch_(std::make_unique<Scratch>()) {
+  if (!decoderLoopsAvailable(options.loops)) {
+    throw std::invalid_argument("DepthDecoder: the AVX2 loops need a CPU with AVX2 and FMA");
+  }
+  loops_ = options.loops != DecoderLoops::Auto         ? options.loops
+           : decoderLoopsAvailable(DecoderLoops::Avx2) ? DecoderLoops::Avx2
+                                                       : DecoderLoops::Baseline;
   for (const auto& table : p0.table) {
     if (table.size() != kPixels) {
       throw std::invalid_argument(
@@ -293,8 +301,20 @@ DecodedDepth DepthDecoder::decode(std::span<const uint8_t> raw_frame) const {
   return out;
 }
 
-LENSLET_DECODE_CLONES void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s,
-                                                    DecodedDepth& out) const {
+bool decoderLoopsAvailable(DecoderLoops loops) {
+  if (loops != DecoderLoops::Avx2) {
+    return true;
+  }
+#if LENSLET_DECODER_HAS_AVX2
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+         __builtin_cpu_supports("bmi2");
+#else
+  return false;
+#endif
+}
+
+[[gnu::always_inline]] inline void DepthDecoder::decodeLoops(std::span<const uint8_t> raw,
+                                                             Scratch& s, DecodedDepth& out) const {
   const std::array<float, 2048>& lut = measurementTable();
   const float cos1 = std::cos(model::kPhaseStepRad[1]), sin1 = std::sin(model::kPhaseStepRad[1]);
   const float cos2 = std::cos(model::kPhaseStepRad[2]), sin2 = std::sin(model::kPhaseStepRad[2]);
@@ -476,5 +496,30 @@ LENSLET_DECODE_CLONES void DepthDecoder::decodeInto(std::span<const uint8_t> raw
       depth_row[kW - 1 - x] = row[x];
   }
 }
+
+void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s, DecodedDepth& out) const {
+  if (loops_ == DecoderLoops::Avx2) {
+    decodeIntoAvx2(raw, s, out);
+  } else {
+    decodeIntoBaseline(raw, s, out);
+  }
+}
+
+void DepthDecoder::decodeIntoBaseline(std::span<const uint8_t> raw, Scratch& s,
+                                      DecodedDepth& out) const {
+  decodeLoops(raw, s, out);
+}
+
+#if LENSLET_DECODER_HAS_AVX2
+LENSLET_TARGET_AVX2 void DepthDecoder::decodeIntoAvx2(std::span<const uint8_t> raw, Scratch& s,
+                                                      DecodedDepth& out) const {
+  decodeLoops(raw, s, out);
+}
+#else
+void DepthDecoder::decodeIntoAvx2(std::span<const uint8_t> raw, Scratch& s,
+                                  DecodedDepth& out) const {
+  decodeLoops(raw, s, out);
+}
+#endif
 
 }  // namespace lenslet::kinect2

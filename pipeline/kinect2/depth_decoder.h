@@ -33,11 +33,20 @@
 
 namespace lenslet::kinect2 {
 
+// Which build of the per-pixel loops runs: the same source compiled for
+// baseline x86-64 (SSE2) and for AVX2 + FMA (x86-64-v3). Auto takes AVX2
+// where the CPU has it; the others pin one, so that both can be tested on
+// one machine.
+enum class DecoderLoops { Auto, Baseline, Avx2 };
+// Whether this build and CPU can run `loops` (Auto and Baseline: always).
+bool decoderLoopsAvailable(DecoderLoops loops);
+
 struct DepthDecoderOptions {
   bool bilateral_filter = true;
   bool edge_aware_filter = true;
   float min_depth_mm = 500;  // range clip, applied with the edge-aware filter only (5.7)
   float max_depth_mm = 4500;
+  DecoderLoops loops = DecoderLoops::Auto;
 };
 
 // Radians of phase per unit of a P0 table entry: libfreenect2's (default)
@@ -80,11 +89,18 @@ class DepthDecoder {
 
   // Pixels whose x/z tables did not converge in the undistortion (logged).
   int unconvergedPixels() const { return unconverged_; }
+  // The loops this decoder runs: Baseline or Avx2, never Auto.
+  DecoderLoops loops() const { return loops_; }
 
  private:
   struct Scratch;
   void decodeInto(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
+  void decodeIntoBaseline(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
+  void decodeIntoAvx2(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
+  // The loops themselves, inlined into both builds above.
+  void decodeLoops(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
 
+  DecoderLoops loops_ = DecoderLoops::Baseline;
   DepthDecoderOptions options_;
   int unconverged_ = 0;
   std::vector<float> xtable_, ztable_;  // device column, output row; row-major

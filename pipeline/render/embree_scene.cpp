@@ -4,6 +4,7 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include <embree3/rtcore.h>
@@ -23,6 +24,7 @@ struct RayScene::Impl {
   size_t vertices = 0;
   size_t grid_triangles = 0;
   std::vector<RTCGeometry> static_geometries;
+  int packet_width = 1;  // the widest packet the device traces natively
   mutable std::mutex error_mutex;
   std::string last_error;
 };
@@ -65,14 +67,38 @@ void skipDroppedTriangles(const RTCFilterFunctionNArguments* args) {
 
 }  // namespace
 
-RayScene::RayScene(int threads, BuildQuality quality) : impl_(std::make_unique<Impl>()) {
-  const std::string config = fmt::format("threads={}", threads > 0 ? threads : 1);
+RayScene::RayScene(int threads, BuildQuality quality, EmbreeIsa isa)
+    : impl_(std::make_unique<Impl>()) {
+  if (!cpuOffersEmbreeIsa(isa)) {
+    std::string offered;
+    for (EmbreeIsa o : embreeIsasOfThisCpu()) {
+      offered += fmt::format("{}{}", offered.empty() ? "" : ", ", embreeIsaName(o));
+    }
+    throw std::runtime_error(
+        fmt::format("Embree ISA \"{}\" is not offered by this CPU (it offers: {})",
+                    embreeIsaName(isa), offered.empty() ? "none of Embree's" : offered));
+  }
+  std::string config = fmt::format("threads={}", threads > 0 ? threads : 1);
+  if (isa != EmbreeIsa::Auto) {
+    config += fmt::format(",isa={}", embreeIsaName(isa));
+  }
   impl_->device = rtcNewDevice(config.c_str());
   if (impl_->device == nullptr) {
     throw std::runtime_error(fmt::format("cannot create an Embree device ({}): error {}", config,
                                          static_cast<int>(rtcGetDeviceError(nullptr))));
   }
   rtcSetDeviceErrorFunction(impl_->device, onDeviceError, impl_.get());
+  // Only a packet of the native width reaches Embree's packet kernels with
+  // its valid mask. A wider one is split up by Embree's ray-stream code,
+  // which ignores the mask and takes every lane with tnear <= tfar as live.
+  for (const auto& [property, width] : {std::pair{RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED, 16},
+                                        std::pair{RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED, 8},
+                                        std::pair{RTC_DEVICE_PROPERTY_NATIVE_RAY4_SUPPORTED, 4}}) {
+    if (rtcGetDeviceProperty(impl_->device, property) != 0) {
+      impl_->packet_width = width;
+      break;
+    }
+  }
   impl_->quality = toEmbree(quality);
   impl_->scene = rtcNewScene(impl_->device);
   // A LOW-quality scene is two-level, which is what lets the geometry's own
@@ -218,38 +244,106 @@ void RayScene::setMesh(const GridMesh& mesh) {
   }
 }
 
-void RayScene::intersect(const RayPacket16& rays, HitPacket16& hits) const {
-  alignas(64) RTCRayHit16 rh;
-  for (int k = 0; k < 16; ++k) {
-    rh.ray.org_x[k] = rays.org_x[k];
-    rh.ray.org_y[k] = rays.org_y[k];
-    rh.ray.org_z[k] = rays.org_z[k];
-    rh.ray.dir_x[k] = rays.dir_x[k];
-    rh.ray.dir_y[k] = rays.dir_y[k];
-    rh.ray.dir_z[k] = rays.dir_z[k];
-    rh.ray.tnear[k] = rays.tnear[k];
-    rh.ray.tfar[k] = rays.tfar[k];
+namespace {
+
+// Copies lanes [first, first + K) of `rays` into an Embree packet of width K
+// (RTCRayHit4/8/16). A lane that is switched off gets a well-formed ray with
+// tnear > tfar, which every Embree path treats as inactive: its contents are
+// never read from the caller's (possibly uninitialised) lane.
+template <int K, typename EmbreePacket>
+bool loadLanes(const RayPacket16& rays, int first, EmbreePacket& rh, int (&valid)[K]) {
+  bool any = false;
+  for (int k = 0; k < K; ++k) {
+    const int lane = first + k;
+    const bool live = rays.valid[lane] != 0;
+    valid[k] = live ? -1 : 0;
+    any = any || live;
+    rh.ray.org_x[k] = live ? rays.org_x[lane] : 0.0f;
+    rh.ray.org_y[k] = live ? rays.org_y[lane] : 0.0f;
+    rh.ray.org_z[k] = live ? rays.org_z[lane] : 0.0f;
+    rh.ray.dir_x[k] = live ? rays.dir_x[lane] : 0.0f;
+    rh.ray.dir_y[k] = live ? rays.dir_y[lane] : 0.0f;
+    rh.ray.dir_z[k] = live ? rays.dir_z[lane] : 1.0f;
+    rh.ray.tnear[k] = live ? rays.tnear[lane] : 1.0f;
+    rh.ray.tfar[k] = live ? rays.tfar[lane] : 0.0f;
     rh.ray.time[k] = 0.0f;
     rh.ray.mask[k] = 0xFFFFFFFFu;
-    rh.ray.id[k] = static_cast<unsigned>(k);
+    rh.ray.id[k] = static_cast<unsigned>(lane);
     rh.ray.flags[k] = 0;
     rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
   }
-  if (!empty()) {
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    rtcIntersect16(rays.valid, impl_->scene, &context, &rh);
-  }
+  return any;
+}
+
+template <int K, typename EmbreePacket>
+void storeLanes(const EmbreePacket& rh, const int (&valid)[K], int first, HitPacket16& hits) {
   constexpr float kInf = std::numeric_limits<float>::infinity();
-  for (int k = 0; k < 16; ++k) {
-    const bool hit = rays.valid[k] != 0 && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
-    hits.t[k] = hit ? rh.ray.tfar[k] : kInf;
-    hits.prim[k] = hit ? rh.hit.primID[k] : 0;
-    hits.u[k] = hit ? rh.hit.u[k] : 0.0f;
-    hits.v[k] = hit ? rh.hit.v[k] : 0.0f;
+  for (int k = 0; k < K; ++k) {
+    const bool hit = valid[k] != 0 && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+    hits.t[first + k] = hit ? rh.ray.tfar[k] : kInf;
+    hits.prim[first + k] = hit ? rh.hit.primID[k] : 0;
+    hits.u[first + k] = hit ? rh.hit.u[k] : 0.0f;
+    hits.v[first + k] = hit ? rh.hit.v[k] : 0.0f;
   }
+}
+
+// Traces the 16 lanes as 16 / K packets of K with `trace` (rtcIntersectK).
+template <int K, typename EmbreePacket, typename Trace>
+void traceInPackets(const RayPacket16& rays, HitPacket16& hits, RTCScene scene, Trace trace) {
+  for (int first = 0; first < 16; first += K) {
+    alignas(64) EmbreePacket rh;
+    alignas(64) int valid[K];
+    if (loadLanes<K>(rays, first, rh, valid)) {
+      RTCIntersectContext context;
+      rtcInitIntersectContext(&context);
+      context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      trace(valid, scene, &context, &rh);
+    }
+    storeLanes<K>(rh, valid, first, hits);
+  }
+}
+
+}  // namespace
+
+void RayScene::intersect(const RayPacket16& rays, HitPacket16& hits) const {
+  if (empty()) {
+    for (int k = 0; k < 16; ++k) {
+      hits.t[k] = std::numeric_limits<float>::infinity();
+      hits.prim[k] = 0;
+      hits.u[k] = hits.v[k] = 0.0f;
+    }
+    return;
+  }
+  RTCScene scene = impl_->scene;
+  switch (impl_->packet_width) {
+    case 16:
+      traceInPackets<16, RTCRayHit16>(rays, hits, scene, rtcIntersect16);
+      break;
+    case 8:
+      traceInPackets<8, RTCRayHit8>(rays, hits, scene, rtcIntersect8);
+      break;
+    case 4:
+      traceInPackets<4, RTCRayHit4>(rays, hits, scene, rtcIntersect4);
+      break;
+    default:
+      for (int k = 0; k < 16; ++k) {
+        const RayHit hit =
+            rays.valid[k] == 0
+                ? RayHit{}
+                : intersectHit(rays.org_x[k], rays.org_y[k], rays.org_z[k], rays.dir_x[k],
+                               rays.dir_y[k], rays.dir_z[k], rays.tnear[k], rays.tfar[k]);
+        hits.t[k] = hit.t;
+        hits.prim[k] = hit.hit() ? hit.prim : 0;
+        hits.u[k] = hit.u;
+        hits.v[k] = hit.v;
+      }
+      break;
+  }
+}
+
+int RayScene::nativePacketWidth() const {
+  return impl_->packet_width;
 }
 
 float RayScene::intersect1(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,

@@ -9,10 +9,13 @@
 #include <string>
 
 #include "pipeline/mesh/grid_mesh.h"
+#include "pipeline/render/embree_isa.h"
 
 namespace lenslet {
 
 // Sixteen rays in structure-of-arrays form, as Embree's packets want them.
+// Only the lanes marked valid need to be filled in: RayScene never hands the
+// others to Embree as they are.
 struct alignas(64) RayPacket16 {
   int32_t valid[16];  // -1 = trace, 0 = skip
   float org_x[16], org_y[16], org_z[16];
@@ -55,9 +58,12 @@ enum class BuildQuality { Low, Medium, Refit };
 class RayScene {
  public:
   // threads: the Embree device's thread count ("threads=N"), matched to the
-  // render pool so that the two never oversubscribe the cores. Throws
-  // std::runtime_error when the device cannot be created.
-  explicit RayScene(int threads, BuildQuality quality = BuildQuality::Refit);
+  // render pool so that the two never oversubscribe the cores. isa pins
+  // Embree's kernel family ("isa=..."); Auto leaves the choice to Embree.
+  // Throws std::runtime_error when the CPU lacks the family asked for or the
+  // device cannot be created.
+  explicit RayScene(int threads, BuildQuality quality = BuildQuality::Refit,
+                    EmbreeIsa isa = EmbreeIsa::Auto);
   ~RayScene();
   RayScene(const RayScene&) = delete;
   RayScene& operator=(const RayScene&) = delete;
@@ -83,8 +89,12 @@ class RayScene {
   RayHit intersectHit(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,
                       float tfar) const;
 
-  // Runs on: any thread, concurrently, after setMesh.
+  // Runs on: any thread, concurrently, after setMesh. The 16 rays go to
+  // Embree in packets of the device's native width (16 on AVX-512, 8 on
+  // AVX2 and AVX, 4 on SSE), where Embree honours the valid mask.
   void intersect(const RayPacket16& rays, HitPacket16& hits) const;
+  // The packet width intersect() hands to Embree: 16, 8, 4 or 1.
+  int nativePacketWidth() const;
   // Single ray; returns the hit distance or +inf.
   float intersect1(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,
                    float tfar, uint32_t* prim = nullptr) const;

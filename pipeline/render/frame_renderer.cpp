@@ -28,7 +28,7 @@ FrameRenderer::FrameRenderer(const DisplaySpec& display, const MappingSpec& mapp
       mesh_spec_(mesh),
       render_spec_(render),
       pool_(pool),
-      scene_(pool.threadCount(), build),
+      scene_(pool.threadCount(), build, render.embree_isa),
       polygon_(display_, render),
       points_(display_, render) {}
 

@@ -3,6 +3,8 @@
 #include <array>
 #include <cstdint>
 
+#include "pipeline/render/embree_isa.h"
+
 namespace lenslet {
 
 enum class Pickup {
@@ -13,7 +15,8 @@ enum class Pickup {
 struct RenderSpec {
   Pickup pickup = Pickup::Orthoscopic;
   std::array<uint8_t, 3> background_rgb{0, 0, 0};
-  int threads = 0;  // 0 = one per online core
+  int threads = 0;                         // 0 = one per online core
+  EmbreeIsa embree_isa = EmbreeIsa::Auto;  // Embree's kernel family for the polygon model
 };
 
 }  // namespace lenslet

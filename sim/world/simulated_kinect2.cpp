@@ -8,11 +8,8 @@
 #include <stdexcept>
 
 #include "pipeline/camera/camera_file.h"
+#include "pipeline/core/shipped_files.h"
 #include "sim/world/counter_random.h"
-
-#ifndef LENSLET_SOURCE_DIR
-#error "LENSLET_SOURCE_DIR must be defined (sim/CMakeLists.txt does)"
-#endif
 
 namespace lenslet::sim {
 
@@ -56,8 +53,13 @@ void checkCamera(const Intrinsics& in, const char* which) {
 }  // namespace
 
 std::filesystem::path defaultKinect2CameraFile() {
-  return std::filesystem::path(LENSLET_SOURCE_DIR) / "config" / "cameras" /
-         "kinect2-196605135147.toml";
+  constexpr const char* kName = "kinect2-196605135147.toml";
+  if (auto found = findShipped(ShippedKind::Cameras, kName)) {
+    return *found;
+  }
+  // Not shipped here: a name that the loader's error will show as missing.
+  const auto dirs = shippedDirs(ShippedKind::Cameras);
+  return (dirs.empty() ? std::filesystem::path("cameras") : dirs.front()) / kName;
 }
 
 Result<Kinect2SimSpec> kinect2SimSpecFromCameraFile(const std::filesystem::path& path) {

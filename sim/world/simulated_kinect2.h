@@ -88,8 +88,9 @@ struct Kinect2SimSpec {
   cv::Vec3b color_miss_bgr{0, 0, 0};
 };
 
-// The real unit whose calibration is the default:
-// LENSLET_SOURCE_DIR "/config/cameras/kinect2-196605135147.toml".
+// The real unit whose calibration is the default: the shipped camera file
+// kinect2-196605135147.toml (config/cameras/ in the source tree,
+// share/lenslet/cameras/ when installed; see pipeline/core/shipped_files.h).
 std::filesystem::path defaultKinect2CameraFile();
 // Default spec with the camera read from `path` (errors name the file, line and key).
 Result<Kinect2SimSpec> kinect2SimSpecFromCameraFile(const std::filesystem::path& path);

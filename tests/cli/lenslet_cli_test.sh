@@ -1,7 +1,7 @@
 #!/bin/sh
 # End-to-end tests of the `lenslet` command line (run by CTest as lenslet_cli).
 #
-#   sh lenslet_cli_test.sh <lenslet binary> <repo root> <shared data dir>
+#   sh lenslet_cli_test.sh <lenslet binary> <repo root> <test data dir>
 #
 # Prints `ok - <what>` or `not ok - <what>` per check (with `#` lines saying
 # why on failure), then `N passed, M failed` as the last line. Exits 1 if any
@@ -9,7 +9,7 @@
 set -u
 
 if [ $# -ne 3 ]; then
-  echo "usage: $0 <lenslet binary> <repo root> <shared data dir>" >&2
+  echo "usage: $0 <lenslet binary> <repo root> <test data dir>" >&2
   exit 2
 fi
 LENSLET=$1
@@ -179,8 +179,8 @@ help_check psnr a b
 report "psnr --help exits 0 and shows the positionals a and b as required"
 
 help_check bench
-expect_stdout --frames --data --config
-report "bench --help exits 0 and lists --frames/--data/--config"
+expect_stdout --frames --frame --config
+report "bench --help exits 0 and lists --frames/--frame/--config"
 
 run render --camera "$CAMERA" --depth "$DEPTH" --color "$COLOR"
 expect_rc 2
@@ -291,11 +291,13 @@ awk -v p="${psnr:-x}" -v s="${ssim:-x}" 'BEGIN { exit !(p + 0 > 10 && p + 0 < 10
   fail "psnr_db='$psnr' ssim='$ssim': expected 10 < psnr < 100 and 0 < ssim < 1"
 report "psnr of the polygon and points CIIR prints a finite psnr_db and an ssim"
 
-run bench --frames 1 --data "$DATA"
+run bench --frames 1
 expect_rc 0
 expect_stdout "# 1 frames" "EIA 840x840" "stage=ray_pass median_ms=" "stage=ciir median_ms="
+# A binary in the build tree renders the repository's own frame.
+expect_stdout "# frame $ROOT/tests/data/rgbd/kinect2-overhead"
 expect_line_re "$TMP/stdout" '^frame_ms=[0-9]+\.[0-9]+ fps=[0-9]+\.[0-9]$'
-report "bench --frames 1 --data <shared data> prints the stage medians and frame_ms"
+report "bench --frames 1 renders the repository's frame and prints the stage medians and frame_ms"
 
 # --- 3. options change the EIA ---------------------------------------------
 
@@ -517,10 +519,10 @@ expect_rc 1
 expect_stderr "lenslet ciir:" "$nodir/ciir.png" "does not exist"
 report "ciir --out into a missing folder: exit 1, message names the path"
 
-run bench --frames 1 --data "$nodir"
+run bench --frames 1 --frame "$nodir"
 expect_rc 2
-expect_stderr "--data" "$nodir"
-report "bench --data of a missing folder: exit 2, message names the path"
+expect_stderr "--frame" "$nodir"
+report "bench --frame of a missing folder: exit 2, message names the path"
 
 run ciir --eia "$TMP/eia_default.png" --z nan --out "$TMP/nan.png"
 expect_rc 2

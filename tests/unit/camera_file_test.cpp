@@ -24,7 +24,7 @@ namespace {
 
 const std::filesystem::path kCameras = std::filesystem::path(LENSLET_SOURCE_DIR) / "config/cameras";
 const std::filesystem::path kCalib =
-    std::filesystem::path(LENSLET_SHARED_DATA_DIR) / "rgbd/kinect2-calib";
+    std::filesystem::path(LENSLET_TEST_DATA_DIR) / "rgbd/kinect2-calib";
 
 constexpr const char* kValid = R"(description = "test camera"
 [depth]

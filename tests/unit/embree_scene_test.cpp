@@ -3,10 +3,16 @@
 
 #include "pipeline/render/embree_scene.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "pipeline/render/frame_renderer.h"
 #include "tests/support/synthetic_frames.h"
@@ -74,6 +80,7 @@ TEST(RayScene, PacketsAgreeWithSingleRays) {
     rays.tfar[k] = 100;
   }
   scene.intersect(rays, hits);
+  int hit_lanes = 0;
   for (int k = 0; k < 16; ++k) {
     const float single = scene.intersect1(rays.org_x[k], 3, 20, 0, 0, -1, 0, 100);
     if (k == 5) {
@@ -82,8 +89,94 @@ TEST(RayScene, PacketsAgreeWithSingleRays) {
       EXPECT_TRUE(std::isinf(hits.t[k])) << "lane " << k;
     } else {
       EXPECT_NEAR(hits.t[k], single, 1e-5) << "lane " << k;
+      ++hit_lanes;
     }
   }
+  // x = 0 .. 10 hits the block: lanes 2 .. 12 less the switched-off lane 5.
+  EXPECT_EQ(hit_lanes, 10);
+}
+
+// Lanes switched off may hold anything (here NaN, or a ray that would hit):
+// on every kernel family the CPU offers they are neither traced nor
+// reported, and the live lanes hit as single rays do. On CPUs without
+// 16-wide packets Embree's stream fallback ignores the valid mask, so a
+// garbage lane used to reach an assertion in its AVX2 kernels.
+TEST(RayScene, SwitchedOffLanesAreNeverTracedOnAnyIsa) {
+  std::vector<EmbreeIsa> families = embreeIsasOfThisCpu();
+  families.insert(families.begin(), EmbreeIsa::Auto);
+  GridMesh mesh = oneBlock(10);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (EmbreeIsa isa : families) {
+    SCOPED_TRACE(std::string(embreeIsaName(isa)));
+    RayScene scene(1, BuildQuality::Low, isa);
+    scene.setMesh(mesh);
+    RayPacket16 rays;
+    HitPacket16 hits;
+    for (int k = 0; k < 16; ++k) {
+      const bool live = k % 3 != 0;
+      rays.valid[k] = live ? -1 : 0;
+      rays.org_x[k] = live ? 0.5f + 0.6f * static_cast<float>(k) : (k % 2 ? nan : 5.0f);
+      rays.org_y[k] = live ? 3.0f : (k % 2 ? nan : 5.0f);
+      rays.org_z[k] = live ? 20.0f : (k % 2 ? nan : 20.0f);
+      rays.dir_x[k] = k % 2 && !live ? nan : 0.0f;
+      rays.dir_y[k] = 0.0f;
+      rays.dir_z[k] = -1.0f;
+      rays.tnear[k] = 0.0f;
+      rays.tfar[k] = 100.0f;
+    }
+    scene.intersect(rays, hits);
+    int live_hits = 0;
+    for (int k = 0; k < 16; ++k) {
+      if (rays.valid[k] == 0) {
+        EXPECT_TRUE(std::isinf(hits.t[k])) << "switched-off lane " << k << " was traced";
+        continue;
+      }
+      uint32_t prim = 99;
+      const float single = scene.intersect1(rays.org_x[k], 3, 20, 0, 0, -1, 0, 100, &prim);
+      ASSERT_FALSE(std::isinf(single)) << "lane " << k;
+      EXPECT_NEAR(hits.t[k], single, 1e-5) << "lane " << k;
+      EXPECT_EQ(hits.prim[k], prim) << "lane " << k;
+      ++live_hits;
+    }
+    EXPECT_EQ(live_hits, 10);
+  }
+}
+
+TEST(RayScene, PacketsGoToEmbreeAtTheFamilysNativeWidth) {
+  for (EmbreeIsa isa : embreeIsasOfThisCpu()) {
+    RayScene scene(1, BuildQuality::Low, isa);
+    const int expected = isa == EmbreeIsa::Avx512 ? 16 : isa == EmbreeIsa::Sse42 ? 4 : 8;
+    EXPECT_EQ(scene.nativePacketWidth(), expected) << embreeIsaName(isa);
+  }
+}
+
+TEST(RayScene, RefusesAnIsaTheCpuLacks) {
+  const std::vector<EmbreeIsa> offered = embreeIsasOfThisCpu();
+  for (EmbreeIsa isa : {EmbreeIsa::Sse42, EmbreeIsa::Avx, EmbreeIsa::Avx2, EmbreeIsa::Avx512}) {
+    if (std::find(offered.begin(), offered.end(), isa) != offered.end()) {
+      continue;
+    }
+    try {
+      RayScene scene(1, BuildQuality::Low, isa);
+      ADD_FAILURE() << "a scene on " << embreeIsaName(isa) << " was made on a CPU without it";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(embreeIsaName(isa))), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find("not offered by this CPU"), std::string::npos)
+          << e.what();
+    }
+    return;
+  }
+  GTEST_SKIP() << "this CPU offers every Embree family";
+}
+
+TEST(EmbreeIsa, NamesRoundTrip) {
+  for (EmbreeIsa isa :
+       {EmbreeIsa::Auto, EmbreeIsa::Sse42, EmbreeIsa::Avx, EmbreeIsa::Avx2, EmbreeIsa::Avx512}) {
+    EXPECT_EQ(embreeIsaFromName(embreeIsaName(isa)), isa);
+  }
+  EXPECT_FALSE(embreeIsaFromName("avx3").has_value());
+  EXPECT_TRUE(cpuOffersEmbreeIsa(EmbreeIsa::Auto));
 }
 
 TEST(RayScene, RefittedFrameEqualsAFreshBuild) {
@@ -108,9 +201,55 @@ TEST(RayScene, RefittedFrameEqualsAFreshBuild) {
   refitting.render(second, ModelMethod::PolygonEdge, 43.0, a);  // refits onto new depth and mask
   fresh.render(second, ModelMethod::PolygonEdge, 43.0, b);
   ASSERT_EQ(a.size(), b.size());
+  // Two blank EIAs would agree too: most of the array must show the surface.
+  cv::Mat gray;
+  cv::cvtColor(b, gray, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(cv::countNonZero(gray), static_cast<int>(0.5 * b.total()));
   cv::Mat diff;
   cv::absdiff(a, b, diff);
   EXPECT_EQ(cv::countNonZero(diff.reshape(1)), 0);
+}
+
+// Every kernel family renders the same EIA as Embree's own choice: the
+// grid is traced watertight (ROBUST), so the families may differ only where
+// a ray grazes a triangle edge, in a few pixels at most.
+TEST(RayScene, EveryIsaRendersTheSameEia) {
+  const auto tex = [](double x, double y) {
+    return cv::Vec3b(static_cast<uint8_t>(128 + 100 * std::sin(x / 20)),
+                     static_cast<uint8_t>(128 + 100 * std::cos(y / 25)), 90);
+  };
+  const Intrinsics cam = testing::kinectLikeDepth();
+  const RgbdFrame frame = testing::heightFieldFrame(
+      [](double x, double y) { return 950.0 + 60.0 * std::sin(x / 70.0) * std::cos(y / 50.0); },
+      tex, cam);
+  ThreadPool pool(2);
+  MappingSpec mapping;
+  mapping.anchor = AnchorMode::Fixed;
+  mapping.scale = ScaleMode::Fixed;
+  mapping.fixed_scale = 0.15;
+  for (Pickup pickup : {Pickup::Orthoscopic, Pickup::Direct}) {
+    RenderSpec spec;
+    spec.pickup = pickup;
+    cv::Mat reference;
+    FrameRenderer(DisplaySpec{}, mapping, MeshSpec{}, spec, pool)
+        .render(frame, ModelMethod::PolygonEdge, 43.0, reference);
+    cv::Mat gray;
+    cv::cvtColor(reference, gray, cv::COLOR_BGR2GRAY);
+    ASSERT_GT(cv::countNonZero(gray), static_cast<int>(0.5 * reference.total()));
+    for (EmbreeIsa isa : embreeIsasOfThisCpu()) {
+      spec.embree_isa = isa;
+      cv::Mat eia;
+      FrameRenderer(DisplaySpec{}, mapping, MeshSpec{}, spec, pool)
+          .render(frame, ModelMethod::PolygonEdge, 43.0, eia);
+      cv::Mat diff;
+      cv::absdiff(eia, reference, diff);
+      cv::cvtColor(diff, gray, cv::COLOR_BGR2GRAY);
+      const int differing = cv::countNonZero(gray);
+      // At most 1 pixel in 10,000 (70 of the 705,600).
+      EXPECT_LE(differing, static_cast<int>(reference.total() / 10000))
+          << embreeIsaName(isa) << (pickup == Pickup::Direct ? " direct" : " orthoscopic");
+    }
+  }
 }
 
 }  // namespace

@@ -14,7 +14,7 @@ namespace lenslet {
 namespace {
 
 const std::filesystem::path kCameras = std::filesystem::path(LENSLET_SOURCE_DIR) / "config/cameras";
-const std::filesystem::path kRgbd = std::filesystem::path(LENSLET_SHARED_DATA_DIR) / "rgbd";
+const std::filesystem::path kRgbd = std::filesystem::path(LENSLET_TEST_DATA_DIR) / "rgbd";
 
 ::testing::AssertionResult hasText(const std::string& message, const std::string& part) {
   if (message.find(part) != std::string::npos) {

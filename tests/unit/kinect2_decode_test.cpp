@@ -1,9 +1,11 @@
 // Kinect v2 depth decoding: unpacking, companding, the parameter responses,
 // the decoder against its inverse model, orientation and registration.
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -179,10 +181,16 @@ Accuracy compare(const cv::Mat& decoded, const cv::Mat& truth) {
   return {double(valid) / interior, worst};
 }
 
-class Kinect2DecodeRoundTrip : public ::testing::TestWithParam<bool> {};
+// Filters off and on, each on both builds of the loops (baseline SSE2 and
+// AVX2 + FMA), whichever the CPU would pick.
+class Kinect2DecodeRoundTrip : public ::testing::TestWithParam<std::tuple<bool, DecoderLoops>> {};
 
 TEST_P(Kinect2DecodeRoundTrip, DecodedDepthMatchesTheEncodedScene) {
-  const bool filters = GetParam();
+  const bool filters = std::get<0>(GetParam());
+  const DecoderLoops loops = std::get<1>(GetParam());
+  if (!decoderLoopsAvailable(loops)) {
+    GTEST_SKIP() << "this CPU has no AVX2";
+  }
   const DepthCameraParams params = typicalDepthCameraParams();
   const P0Tables p0 = syntheticP0Tables(42);
   const Scene scene = planeAndBox();
@@ -190,9 +198,11 @@ TEST_P(Kinect2DecodeRoundTrip, DecodedDepthMatchesTheEncodedScene) {
   ASSERT_EQ(raw.size(), kRawDepthFrameBytes);
 
   DepthDecoderOptions options;
+  options.loops = loops;
   options.bilateral_filter = filters;
   options.edge_aware_filter = filters;
   const DepthDecoder decoder(params, p0, options);
+  EXPECT_EQ(decoder.loops(), loops);
   EXPECT_EQ(decoder.unconvergedPixels(), 0);
   const DecodedDepth out = decoder.decode(raw);
   ASSERT_EQ(out.depth_mm.type(), CV_32FC1);
@@ -211,14 +221,51 @@ TEST_P(Kinect2DecodeRoundTrip, DecodedDepthMatchesTheEncodedScene) {
               0.01 * scene.amplitude.at<float>(100, 100));
 }
 
-INSTANTIATE_TEST_SUITE_P(Kinect2DecodeFiltersOffAndOn, Kinect2DecodeRoundTrip, ::testing::Bool());
+INSTANTIATE_TEST_SUITE_P(Kinect2DecodeFiltersOffAndOn, Kinect2DecodeRoundTrip,
+                         ::testing::Combine(::testing::Bool(),
+                                            ::testing::Values(DecoderLoops::Baseline,
+                                                              DecoderLoops::Avx2)));
+
+// The two builds of the loops differ only by FMA's rounding: the same pixels
+// are valid, and depth agrees to a small fraction of a millimetre.
+TEST(Kinect2DecodeLoops, BaselineAndAvx2AgreeAndAutoPicksAvx2WhereItCan) {
+  if (!decoderLoopsAvailable(DecoderLoops::Avx2)) {
+    GTEST_SKIP() << "this CPU has no AVX2";
+  }
+  const DepthCameraParams params = typicalDepthCameraParams();
+  const P0Tables p0 = syntheticP0Tables(7);
+  const Scene scene = planeAndBox();
+  const std::vector<uint8_t> raw = encodeRawDepth(scene.depth, scene.amplitude, params, p0);
+  DepthDecoderOptions options;
+  EXPECT_EQ(DepthDecoder(params, p0, options).loops(), DecoderLoops::Avx2);
+  options.loops = DecoderLoops::Baseline;
+  const DecodedDepth base = DepthDecoder(params, p0, options).decode(raw);
+  options.loops = DecoderLoops::Avx2;
+  const DecodedDepth avx2 = DepthDecoder(params, p0, options).decode(raw);
+  int both_valid = 0, validity_differs = 0;
+  double worst_mm = 0;
+  for (int y = 0; y < kH; ++y) {
+    for (int x = 0; x < kW; ++x) {
+      const float a = base.depth_mm.at<float>(y, x), b = avx2.depth_mm.at<float>(y, x);
+      if ((a > 0) != (b > 0)) {
+        ++validity_differs;
+      } else if (a > 0) {
+        ++both_valid;
+        worst_mm = std::max(worst_mm, std::abs(double(a) - b));
+      }
+    }
+  }
+  EXPECT_GT(both_valid, kW * kH / 2);
+  EXPECT_LE(validity_differs, kW * kH / 10000);  // at most 21 pixels at a threshold
+  EXPECT_LT(worst_mm, 0.5);
+}
 
 // The IR intrinsics of a real unit (iai_kinect2 calibration), with non-zero
 // tangential terms: the undistortion converges everywhere and the round trip
 // holds with them too.
 TEST(Kinect2DecodeRealCalibration, RoundTripWithARealUnitsIntrinsics) {
   const std::string path =
-      std::string(LENSLET_SHARED_DATA_DIR) + "/rgbd/kinect2-calib/196605135147/calib_ir.yaml";
+      std::string(LENSLET_TEST_DATA_DIR) + "/rgbd/kinect2-calib/196605135147/calib_ir.yaml";
   cv::FileStorage file(path, cv::FileStorage::READ);
   if (!file.isOpened())
     GTEST_SKIP() << "no " << path;

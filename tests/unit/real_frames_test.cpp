@@ -1,4 +1,4 @@
-// The real RGB-D frames of shared/data render in every method, and at the
+// The real RGB-D frames of tests/data render in every method, and at the
 // paper's lateral scale the point cloud leaves far more holes than the mesh.
 
 #include <cstdio>
@@ -39,7 +39,7 @@ void PrintTo(const RealFrame& f, std::ostream* os) {
 }
 
 RgbdFrame load(const RealFrame& f) {
-  const std::string data = std::string(LENSLET_SHARED_DATA_DIR) + "/rgbd/";
+  const std::string data = std::string(LENSLET_TEST_DATA_DIR) + "/rgbd/";
   auto camera = loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/" + f.camera);
   EXPECT_TRUE(camera.ok()) << (camera.ok() ? "" : camera.error().message);
   auto frame = loadRgbdFrame(*camera, data + f.depth, f.units_per_metre, data + f.color);

@@ -4,6 +4,4 @@ target_link_libraries(lenslet PRIVATE lenslet_pipeline lenslet_config lenslet_si
   lenslet_hal lenslet_hal_hardware lenslet_sim_hal CLI11::CLI11 fmt::fmt
   lenslet_warnings lenslet_options)
 install(TARGETS lenslet RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-target_compile_definitions(lenslet PRIVATE
-  LENSLET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  LENSLET_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+

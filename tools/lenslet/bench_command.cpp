@@ -13,6 +13,7 @@
 
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
+#include "pipeline/core/shipped_files.h"
 #include "pipeline/eval/ciir.h"
 #include "pipeline/render/frame_renderer.h"
 #include "tools/lenslet/commands.h"
@@ -25,8 +26,16 @@ namespace {
 struct BenchOptions {
   std::string config;
   int frames = 30;
-  std::string data_dir = LENSLET_SHARED_DATA_DIR;
+  std::string frame_dir;  // empty: the shipped rgbd/kinect2-overhead
 };
+
+std::string describeDirs(ShippedKind kind) {
+  std::string out;
+  for (const auto& d : shippedDirs(kind)) {
+    out += (out.empty() ? "" : ", ") + d.string();
+  }
+  return out.empty() ? "no shipped folder exists" : out;
+}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -42,9 +51,23 @@ int runBench(const BenchOptions& o) {
     return kExitFailure;
   }
   const UnitConfig& cfg = *config;
-  const std::string dir = o.data_dir + "/rgbd/kinect2-overhead";
-  auto camera =
-      loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/kinect2-overhead.toml");
+  std::string dir = o.frame_dir;
+  if (dir.empty()) {
+    const auto shipped = findShipped(ShippedKind::Rgbd, "kinect2-overhead");
+    if (!shipped) {
+      reportError(cmd, "the benchmark frame rgbd/kinect2-overhead is not installed (looked in: " +
+                           describeDirs(ShippedKind::Rgbd) + "); give --frame DIR");
+      return kExitFailure;
+    }
+    dir = shipped->string();
+  }
+  const auto camera_file = findShipped(ShippedKind::Cameras, "kinect2-overhead.toml");
+  if (!camera_file) {
+    reportError(cmd, "the camera file kinect2-overhead.toml is not installed (looked in: " +
+                         describeDirs(ShippedKind::Cameras) + ")");
+    return kExitFailure;
+  }
+  auto camera = loadCameraFile(*camera_file);
   if (!camera) {
     reportError(cmd, camera.error().message);
     return kExitFailure;
@@ -106,6 +129,7 @@ int runBench(const BenchOptions& o) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
   }
 
+  fmt::print("# frame {}, camera {}\n", dir, camera_file->string());
   fmt::print("# {} frames, {} threads, EIA {}x{}, {} triangles, {} rays traced of {}\n", o.frames,
              pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles, rays,
              static_cast<size_t>(display.eiaWidth()) * display.eiaHeight());
@@ -136,7 +160,9 @@ Runner addBenchCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("--frames", o->frames, "Frames to time (medians are reported)")
       ->check(CLI::Range(1, 10000));
-  sub->add_option("--data", o->data_dir, "Folder holding rgbd/kinect2-overhead")
+  sub->add_option("--frame", o->frame_dir,
+                  "Folder holding the Kinect v2 frame (depth_0_mm.png, color_0.png); "
+                  "default: the shipped rgbd/kinect2-overhead")
       ->check(CLI::ExistingDirectory);
   return [o] { return runBench(*o); };
 }
