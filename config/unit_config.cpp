@@ -79,7 +79,7 @@ class ConfigReader {
     if (line > 0) {
       where += ":" + std::to_string(line);
     }
-    error_ = Error{where + ": " + message};
+    error_ = Error::configuration(where + ": " + message);
   }
 
   void noteLine(const std::string& dotted_key, Line line) { lines_[dotted_key] = line; }
@@ -825,20 +825,21 @@ Result<UnitConfig> loadUnitConfig(const std::filesystem::path& path) {
   const std::string name = path.string();
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
-    return Error{"cannot read configuration file '" + name +
-                 "': " + (ec ? ec.message() : std::string("no such file"))};
+    return Error::configuration("cannot read configuration file '" + name +
+                                "': " + (ec ? ec.message() : std::string("no such file")));
   }
   if (std::filesystem::is_directory(path, ec)) {
-    return Error{"cannot read configuration file '" + name + "': it is a directory"};
+    return Error::configuration("cannot read configuration file '" + name + "': it is a directory");
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{"cannot read configuration file '" + name + "': " + std::strerror(errno)};
+    return Error::configuration("cannot read configuration file '" + name +
+                                "': " + std::strerror(errno));
   }
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) {
-    return Error{"cannot read configuration file '" + name + "': read error"};
+    return Error::configuration("cannot read configuration file '" + name + "': read error");
   }
   return parseUnitConfig(text.str(), name);
 }

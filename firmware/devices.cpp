@@ -10,8 +10,6 @@
 namespace lenslet::firmware {
 namespace {
 
-constexpr const char* kConfigErrorTag = "configuration: ";
-
 std::string joined(const std::vector<std::string>& names) {
   std::string out;
   for (const auto& n : names) {
@@ -37,30 +35,19 @@ Status checkTables(const BackendChoice& choice, const char* device,
                    const std::vector<std::string>& known, const std::string& source) {
   for (const std::string& table : choice.tables) {
     if (std::find(known.begin(), known.end(), table) == known.end()) {
-      return Error{std::string(kConfigErrorTag) + source + ": [" + device + "." + table + "]: no " +
-                   device + " backend '" + table + "'; backends: " + joined(known)};
+      return Error::configuration(source + ": [" + device + "." + table + "]: no " + device +
+                                  " backend '" + table + "'; backends: " + joined(known));
     }
   }
   if (std::find(known.begin(), known.end(), choice.backend) == known.end() &&
       choice.backend != "none") {
-    return Error{std::string(kConfigErrorTag) + source + ": " + device + ".backend = \"" +
-                 choice.backend + "\": no such backend; backends: " + joined(known)};
+    return Error::configuration(source + ": " + device + ".backend = \"" + choice.backend +
+                                "\": no such backend; backends: " + joined(known));
   }
   return Ok{};
 }
 
-// A factory's error is a settings error (the message names the file) or a
-// device error; SettingsReader's messages start with the source's name.
-Error tagged(const char* device, const Error& error, const std::string& source) {
-  const bool settings = error.message.rfind(source, 0) == 0;
-  return Error{std::string(settings ? kConfigErrorTag : "") + device + ": " + error.message};
-}
-
 }  // namespace
-
-bool isConfigurationError(const Error& error) {
-  return error.message.rfind(kConfigErrorTag, 0) == 0;
-}
 
 Result<Devices> createDevices(const UnitConfig& config, hal::Clock& clock) {
   const ServiceSpec& s = config.service;
@@ -79,20 +66,20 @@ Result<Devices> createDevices(const UnitConfig& config, hal::Clock& clock) {
   auto display = hal::createDisplay(s.display.backend,
                                     contextFor(config, clock, "display", s.display.backend));
   if (!display) {
-    return tagged("display", display.error(), source);
+    return display.error().within("display");
   }
   devices.display = std::move(*display);
   auto camera =
       hal::createCamera(s.camera.backend, contextFor(config, clock, "camera", s.camera.backend));
   if (!camera) {
-    return tagged("camera", camera.error(), source);
+    return camera.error().within("camera");
   }
   devices.camera = std::move(*camera);
   if (s.buttons.backend != "none") {
     auto buttons = hal::createButtons(s.buttons.backend,
                                       contextFor(config, clock, "buttons", s.buttons.backend));
     if (!buttons) {
-      return tagged("buttons", buttons.error(), source);
+      return buttons.error().within("buttons");
     }
     devices.buttons = std::move(*buttons);
   }

@@ -25,8 +25,4 @@ struct Devices {
 // device failed: "camera: ...".
 Result<Devices> createDevices(const UnitConfig& config, hal::Clock& clock);
 
-// Whether a createDevices() error is the configuration's fault (unknown
-// backend, bad settings) rather than a device's.
-bool isConfigurationError(const Error& error);
-
 }  // namespace lenslet::firmware

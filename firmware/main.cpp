@@ -15,6 +15,7 @@
 
 #include "config/unit_config.h"
 #include "firmware/devices.h"
+#include "firmware/exit_codes.h"
 #include "firmware/log.h"
 #include "firmware/notifier.h"
 #include "firmware/service.h"
@@ -22,6 +23,7 @@
 #include "firmware/sim_overrides.h"
 #include "hal/clock.h"
 #include "hal/hardware_backends.h"
+#include "pipeline/render/embree_isa.h"
 #include "sim/hal/sim_backends.h"
 
 namespace {
@@ -79,7 +81,8 @@ Result<Devices> createDevicesWithRetry(const UnitConfig& config, hal::Clock& clo
   int64_t waited_ms = 0;
   for (;;) {
     Result<Devices> devices = createDevices(config, clock);
-    if (devices || isConfigurationError(devices.error()) || !retry || waited_ms >= 30000) {
+    // Only a device may come back; a bad file or an internal error will not.
+    if (devices || devices.error().kind != ErrorKind::Device || !retry || waited_ms >= 30000) {
       return devices;
     }
     logWarning("{}; retrying in {} ms", devices.error().message, delay_ms);
@@ -101,9 +104,10 @@ int runService(const Arguments& args) {
   SystemdNotifier notifier;
   Result<UnitConfig> config = loadConfiguration(args);
   if (!config) {
-    logError("configuration: {}", config.error().message);
+    logError("configuration: {} ({} error)", config.error().message,
+             errorKindName(config.error().kind));
     notifier.notify("STATUS=configuration error: " + config.error().message + "\nSTOPPING=1");
-    return kExitConfigError;
+    return exitCodeFor(config.error().kind);
   }
   if (config->source.empty()) {
     logNotice("no configuration file ({} is absent); using the built-in defaults",
@@ -114,6 +118,10 @@ int runService(const Arguments& args) {
   logInfo("camera {}, display {}, buttons {}{}", config->service.camera.backend,
           config->service.display.backend, config->service.buttons.backend,
           args.sim ? " (simulated hardware, simulated time)" : "");
+  const EmbreeIsa isa = config->render.embree_isa == EmbreeIsa::Auto ? resolveAutoEmbreeIsa()
+                                                                     : config->render.embree_isa;
+  logInfo("render: Embree kernels {}{}", embreeIsaName(isa),
+          isa == EmbreeIsa::Auto ? " (the best this CPU offers)" : "");
 
   std::unique_ptr<hal::Clock> clock;
   if (args.sim) {
@@ -124,10 +132,10 @@ int runService(const Arguments& args) {
 
   Result<Devices> devices = createDevicesWithRetry(*config, *clock, signals, !args.sim);
   if (!devices) {
-    const bool bad_config = isConfigurationError(devices.error());
-    logError("{}", devices.error().message);
-    notifier.notify("STATUS=" + devices.error().message + "\nSTOPPING=1");
-    return bad_config ? kExitConfigError : kExitDeviceError;
+    const Error& error = devices.error();
+    logError("{} ({} error)", error.message, errorKindName(error.kind));
+    notifier.notify("STATUS=" + error.message + "\nSTOPPING=1");
+    return exitCodeFor(error.kind);
   }
 
   ServiceOptions options;

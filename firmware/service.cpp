@@ -87,9 +87,9 @@ int Service::run() {
 int Service::startUp() {
   notifier_.notify("STATUS=starting");
   if (Status s = setUpDisplay(); !s) {
-    logError("display: {}", s.error().message);
+    logError("display: {} ({} error)", s.error().message, errorKindName(s.error().kind));
     notifier_.notify("STATUS=display failed: " + s.error().message);
-    return kExitDeviceError;
+    return exitCodeFor(s.error().kind);
   }
   worker_ = std::make_unique<RenderWorker>(config_);
   startButtons();
@@ -123,10 +123,10 @@ Status Service::setUpDisplay() {
   }
   logInfo("display: modes offered: {}", offered.empty() ? "none" : offered);
   if (!chosen) {
-    return Error{fmt::format(
+    return Error::configuration(fmt::format(
         "no mode of {}x{} (panel.width_px x panel.height_px in {}); the display offers: {}", width,
         height, config_.source.empty() ? "the built-in configuration" : config_.source,
-        offered.empty() ? "none" : offered)};
+        offered.empty() ? "none" : offered));
   }
   if (Status s = display_->setMode(*chosen); !s) {
     return s;

@@ -30,6 +30,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "config/unit_config.h"
+#include "firmware/exit_codes.h"
 #include "firmware/notifier.h"
 #include "firmware/render_worker.h"
 #include "firmware/signal_source.h"
@@ -42,15 +43,6 @@
 #include "hal/display.h"
 
 namespace lenslet::firmware {
-
-// Exit codes (sysexits.h values, so systemd's RestartPreventExitStatus= can
-// tell a bad file, which a restart cannot fix, from a device that may come
-// back).
-constexpr int kExitOk = 0;
-constexpr int kExitUsage = 2;
-constexpr int kExitDeviceError = 69;    // EX_UNAVAILABLE
-constexpr int kExitInternalError = 70;  // EX_SOFTWARE
-constexpr int kExitConfigError = 78;    // EX_CONFIG
 
 struct ServiceOptions {
   std::optional<uint64_t> max_frames;  // stop (exit 0) after this many presented frames

@@ -68,7 +68,8 @@ Result<UnitConfig> applySimOverrides(UnitConfig config, const SimOverrides& sim)
   if (sim.button_script) {
     std::error_code ec;
     if (!std::filesystem::is_regular_file(*sim.button_script, ec)) {
-      return Error{"--buttons: cannot read button script '" + sim.button_script->string() + "'"};
+      return Error::configuration("--buttons: cannot read button script '" +
+                                  sim.button_script->string() + "'");
     }
     buttons_sim.erase("script");
     buttons_sim.insert_or_assign("script_file",

@@ -29,8 +29,9 @@ if [ "$sanitize" = thread ]; then
   ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld|FirmwareService' \
     -E 'PresetButtonsMoveTheSharpestPlane'
 elif [ "$sanitize" = address ]; then
-  # Everything but the evaluation, which the plain run covers (3x slower here).
-  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick'
+  # Everything but the evaluation and the per-ISA reruns, which the plain run
+# covers (3x slower here).
+  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick|embree_isa_'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi

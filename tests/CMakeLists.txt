@@ -17,6 +17,16 @@ target_compile_definitions(lenslet_unit_tests PRIVATE
   LENSLET_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 gtest_discover_tests(lenslet_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 
+# The renderer, ray-scene and service tests again under every Embree kernel
+# family, pinned through LENSLET_EMBREE_ISA (skipped where the CPU lacks
+# one); RayScene.EveryIsaRendersTheSameEia compares their EIAs directly.
+foreach(isa sse4.2 avx avx2 avx512)
+  add_test(NAME embree_isa_${isa} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/under_embree_isa.sh
+    ${isa} $<TARGET_FILE:lenslet_unit_tests>
+    --gtest_filter=RayScene.*:PolygonEia*:RealFrames*:SimWorldGroundTruth*:FirmwareService*:-*PresetButtonsMoveTheSharpestPlane*)
+  set_tests_properties(embree_isa_${isa} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+endforeach()
+
 # End-to-end tests of the lenslet command line (tests/cli/lenslet_cli_test.sh).
 add_test(NAME lenslet_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lenslet_cli_test.sh
   $<TARGET_FILE:lenslet> ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests/data)
@@ -31,6 +41,11 @@ set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
 add_test(NAME lensletd_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lensletd_test.sh
   $<TARGET_FILE:lensletd> ${PROJECT_SOURCE_DIR} $<TARGET_FILE:lenslet>)
 set_tests_properties(lensletd_cli PROPERTIES TIMEOUT 300)
+
+# The staged install (DESTDIR) finds its shipped files under its own prefix.
+add_test(NAME install_staged COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_test.sh
+  ${CMAKE_COMMAND} ${PROJECT_BINARY_DIR})
+set_tests_properties(install_staged PROPERTIES TIMEOUT 300)
 
 # The systemd unit as systemd reads it.
 add_test(NAME systemd_unit COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/systemd_unit_test.sh

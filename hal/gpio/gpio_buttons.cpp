@@ -88,8 +88,8 @@ Status GpioButtons::startDevice() {
         lines_->requestOutput(spec.line, config, options_.consumer);
     if (!line) {
       releaseAll();
-      return Error{"LED of preset " + std::to_string(spec.preset + 1) + ": " +
-                   line.error().message};
+      return Error::device("LED of preset " + std::to_string(spec.preset + 1) + ": " +
+                           line.error().message);
     }
     leds_[i].line = std::move(line).value();
   }
@@ -119,16 +119,16 @@ Status GpioButtons::requestButton(size_t index) {
     }
   }
   if (!line) {
-    return Error{"button " + inQuotes(spec.button) + ": " + line.error().message};
+    return Error::device("button " + inQuotes(spec.button) + ": " + line.error().message);
   }
   std::unique_ptr<GpioLine> requested = std::move(line).value();
   const Result<bool> level = requested->value();
   if (!level) {
-    return Error{"button " + inQuotes(spec.button) + ": " + level.error().message};
+    return Error::device("button " + inQuotes(spec.button) + ": " + level.error().message);
   }
   if (Status status = watchFd(requested->eventFd()); !status) {
-    return Error{"button " + inQuotes(spec.button) + ": " + requested->where() + ": " +
-                 status.error().message};
+    return Error::device("button " + inQuotes(spec.button) + ": " + requested->where() + ": " +
+                         status.error().message);
   }
   buttons_[index] = Button{std::move(requested), *level};
   if (*level) {
@@ -146,7 +146,8 @@ Status GpioButtons::setLeds() {
     }
     const size_t preset = options_.leds[i].preset;
     if (Status status = leds_[i].line->setValue(active_preset_ == preset); !status && !first) {
-      first = Error{"LED of preset " + std::to_string(preset + 1) + ": " + status.error().message};
+      first = Error::device("LED of preset " + std::to_string(preset + 1) + ": " +
+                            status.error().message);
     }
   }
   if (first) {

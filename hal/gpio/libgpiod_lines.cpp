@@ -61,7 +61,7 @@ class LibgpiodLine final : public GpioLine {
     const int fd = eventFd();
     const int flags = fd < 0 ? -1 : fcntl(fd, F_GETFL);
     if (flags < 0 || fcntl(fd, F_SETFL, flags | O_NONBLOCK) < 0) {
-      return Error{where_ + ": cannot make the event fd non-blocking: " + errnoText(errno)};
+      return Error::device(where_ + ": cannot make the event fd non-blocking: " + errnoText(errno));
     }
     return Ok{};
   }
@@ -73,7 +73,7 @@ class LibgpiodLine final : public GpioLine {
   Status readEvents(std::vector<LineEvent>& out) override {
     const int fd = eventFd();
     if (fd < 0) {
-      return Error{where_ + ": not requested for events"};
+      return Error::device(where_ + ": not requested for events");
     }
     std::array<gpiod_line_event, kEventBatch> batch{};
     while (true) {
@@ -82,7 +82,7 @@ class LibgpiodLine final : public GpioLine {
         if (errno == EAGAIN || errno == EWOULDBLOCK) {
           return Ok{};
         }
-        return Error{where_ + ": reading line events: " + errnoText(errno)};
+        return Error::device(where_ + ": reading line events: " + errnoText(errno));
       }
       for (int i = 0; i < n; ++i) {
         const gpiod_line_event& e = batch[static_cast<size_t>(i)];
@@ -99,14 +99,14 @@ class LibgpiodLine final : public GpioLine {
   Result<bool> value() override {
     const int v = gpiod_line_get_value(line_);
     if (v < 0) {
-      return Error{where_ + ": reading the level: " + errnoText(errno)};
+      return Error::device(where_ + ": reading the level: " + errnoText(errno));
     }
     return v != 0;
   }
 
   Status setValue(bool active) override {
     if (gpiod_line_set_value(line_, active ? 1 : 0) < 0) {
-      return Error{where_ + ": setting the value: " + errnoText(errno)};
+      return Error::device(where_ + ": setting the value: " + errnoText(errno));
     }
     return Ok{};
   }
@@ -128,7 +128,7 @@ Result<Found> findLine(const LineAddress& address, LineFault* fault) {
     if (fault != nullptr) {
       *fault = why;
     }
-    return Error{std::move(message)};
+    return Error::device(std::move(message));
   };
   Found found;
   if (address.byName()) {
@@ -186,7 +186,7 @@ Error requestError(const Found& found, int err, bool bias_asked, LineFault* faul
   if (fault != nullptr) {
     *fault = why;
   }
-  return Error{std::move(message)};
+  return Error::device(std::move(message));
 }
 
 }  // namespace

@@ -73,18 +73,19 @@ bool Kinect1Camera::libraryRegisters() const {
 Status Kinect1Camera::openDevice() {
   if (freenect_init(&context_, nullptr) < 0) {
     context_ = nullptr;
-    return Error{name() + ": freenect_init failed (no USB access?)"};
+    return Error::device(name() + ": freenect_init failed (no USB access?)");
   }
   freenect_set_log_level(context_, FREENECT_LOG_ERROR);
   freenect_select_subdevices(context_, FREENECT_DEVICE_CAMERA);  // no motor, no audio
   const int count = freenect_num_devices(context_);
   if (count <= options_.index) {
-    return Error{name() + ": no such device (libfreenect sees " +
-                 std::to_string(std::max(0, count)) + ")"};
+    return Error::device(name() + ": no such device (libfreenect sees " +
+                         std::to_string(std::max(0, count)) + ")");
   }
   if (freenect_open_device(context_, &device_, options_.index) < 0) {
     device_ = nullptr;
-    return Error{name() + ": freenect_open_device failed (busy, or no permission: udev rules)"};
+    return Error::device(name() +
+                         ": freenect_open_device failed (busy, or no permission: udev rules)");
   }
   // Enumerated, not looked up: a library without registration (fakenect 0.5)
   // asserts when asked for a mode it lacks.
@@ -94,17 +95,18 @@ Status Kinect1Camera::openDevice() {
     depth = findDepthMode(FREENECT_DEPTH_11BIT);
   }
   if (!depth) {
-    return Error{name() + ": the library offers neither registered nor 11-bit depth at 640x480"};
+    return Error::device(name() +
+                         ": the library offers neither registered nor 11-bit depth at 640x480");
   }
   const std::optional<freenect_frame_mode> video = findVideoMode(FREENECT_VIDEO_RGB);
   if (!video) {
-    return Error{name() + ": the library offers no 640x480 RGB video mode"};
+    return Error::device(name() + ": the library offers no 640x480 RGB video mode");
   }
   if (freenect_set_depth_mode(device_, *depth) < 0) {
-    return Error{name() + ": freenect_set_depth_mode failed"};
+    return Error::device(name() + ": freenect_set_depth_mode failed");
   }
   if (freenect_set_video_mode(device_, *video) < 0) {
-    return Error{name() + ": freenect_set_video_mode failed"};
+    return Error::device(name() + ": freenect_set_video_mode failed");
   }
   {
     const std::lock_guard lock(mode_mutex_);
@@ -115,10 +117,10 @@ Status Kinect1Camera::openDevice() {
   freenect_set_depth_callback(device_, &Kinect1Camera::onDepth);
   freenect_set_video_callback(device_, &Kinect1Camera::onVideo);
   if (freenect_start_depth(device_) < 0) {
-    return Error{name() + ": freenect_start_depth failed"};
+    return Error::device(name() + ": freenect_start_depth failed");
   }
   if (freenect_start_video(device_) < 0) {
-    return Error{name() + ": freenect_start_video failed"};
+    return Error::device(name() + ": freenect_start_video failed");
   }
   return Ok{};
 }
@@ -247,11 +249,11 @@ Result<std::unique_ptr<DepthCamera>> Kinect1Camera::create(const BackendContext&
       return loaded.error();
     }
     if (!is640x480(loaded->depth) || !is640x480(loaded->color)) {
-      return Error{path.string() + ": a Kinect v1 model needs 640x480 [depth] and [color], not " +
-                   std::to_string(loaded->depth.width) + "x" +
-                   std::to_string(loaded->depth.height) + " and " +
-                   std::to_string(loaded->color.width) + "x" +
-                   std::to_string(loaded->color.height)};
+      return Error::configuration(
+          path.string() + ": a Kinect v1 model needs 640x480 [depth] and [color], not " +
+          std::to_string(loaded->depth.width) + "x" + std::to_string(loaded->depth.height) +
+          " and " + std::to_string(loaded->color.width) + "x" +
+          std::to_string(loaded->color.height));
     }
     model = std::move(loaded).value();
   }

@@ -22,12 +22,12 @@ Result<cv::Mat> ColorJpegDecoder::decode(std::span<const uint8_t> jpeg) {
   int width = 0, height = 0, subsampling = 0, colorspace = 0;
   if (tjDecompressHeader3(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), &width,
                           &height, &subsampling, &colorspace) != 0) {
-    return Error{std::string("colour JPEG header: ") + tjGetErrorStr2(handle_)};
+    return Error::device(std::string("colour JPEG header: ") + tjGetErrorStr2(handle_));
   }
   cv::Mat image(height, width, CV_8UC3);
   if (tjDecompress2(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), image.data,
                     width, static_cast<int>(image.step), height, TJPF_BGR, TJFLAG_FASTDCT) != 0) {
-    return Error{std::string("colour JPEG: ") + tjGetErrorStr2(handle_)};
+    return Error::device(std::string("colour JPEG: ") + tjGetErrorStr2(handle_));
   }
   cv::flip(image, image, 1);
   return image;

@@ -87,8 +87,8 @@ std::vector<uint8_t> encodeRequest(uint32_t sequence, const Command& command) {
 
 Result<Request> parseRequest(std::span<const uint8_t> bytes) {
   if (bytes.size() != 20 && bytes.size() != 24 && bytes.size() != 36) {
-    return Error{"command request of " + std::to_string(bytes.size()) +
-                 " bytes, expected 20, 24 or 36"};
+    return Error::device("command request of " + std::to_string(bytes.size()) +
+                         " bytes, expected 20, 24 or 36");
   }
   Request r;
   r.magic = readU32(bytes, 0);
@@ -130,8 +130,8 @@ CommandChannel::Attempt CommandChannel::attempt(const Command& command,
     return {written.error(), isTimeout(written.error())};
   }
   if (*written != request.size()) {
-    return {Error{where(command) + ": request went out short (" + std::to_string(*written) +
-                  " of " + std::to_string(request.size()) + " bytes)"},
+    return {Error::device(where(command) + ": request went out short (" + std::to_string(*written) +
+                          " of " + std::to_string(request.size()) + " bytes)"),
             false};
   }
   std::vector<uint8_t> data;
@@ -143,12 +143,14 @@ CommandChannel::Attempt CommandChannel::attempt(const Command& command,
     }
     data.resize(*got);
     if (isCompletion(data)) {
-      return {Error{where(command) + ": premature response complete (no data phase)"}, false};
+      return {Error::device(where(command) + ": premature response complete (no data phase)"),
+              false};
     }
     if (data.size() < command.min_response_bytes) {
-      return {Error{where(command) + ": response too short: " + std::to_string(data.size()) +
-                    " bytes, expected at least " + std::to_string(command.min_response_bytes)},
-              false};
+      return {
+          Error::device(where(command) + ": response too short: " + std::to_string(data.size()) +
+                        " bytes, expected at least " + std::to_string(command.min_response_bytes)),
+          false};
     }
   }
   std::vector<uint8_t> completion(kCompletionBytes);
@@ -158,14 +160,15 @@ CommandChannel::Attempt CommandChannel::attempt(const Command& command,
   }
   completion.resize(*got);
   if (!isCompletion(completion)) {
-    return {Error{where(command) + ": no completion record after the response (" +
-                  std::to_string(completion.size()) + " bytes)"},
+    return {Error::device(where(command) + ": no completion record after the response (" +
+                          std::to_string(completion.size()) + " bytes)"),
             false};
   }
   const uint32_t echoed = readU32(completion, 4);
   if (echoed != sequence_) {
-    return {Error{where(command) + ": completion echoes sequence " + std::to_string(echoed)},
-            false};
+    return {
+        Error::device(where(command) + ": completion echoes sequence " + std::to_string(echoed)),
+        false};
   }
   return {std::move(data), false};
 }
@@ -178,7 +181,8 @@ Result<std::vector<uint8_t>> CommandChannel::execute(const Command& command) {
       if (!a.result) {
         const std::string tries =
             a.timed_out ? ": no answer after " + std::to_string(n) + " attempts" : "";
-        const Error error{where(command) + tries + " (" + a.result.error().message + ")"};
+        const Error error{a.result.error().kind,
+                          where(command) + tries + " (" + a.result.error().message + ")"};
         ++sequence_;
         return error;
       }

@@ -13,8 +13,9 @@ std::string FirmwareVersion::toString() const {
 
 Result<std::string> parseSerial(std::span<const uint8_t> response) {
   if (response.size() < kSerialResponseBytes) {
-    return Error{"serial number response: expected " + std::to_string(kSerialResponseBytes) +
-                 " bytes, got " + std::to_string(response.size())};
+    return Error::device("serial number response: expected " +
+                         std::to_string(kSerialResponseBytes) + " bytes, got " +
+                         std::to_string(response.size()));
   }
   std::string serial;
   for (size_t i = 0; i + 1 < kSerialResponseBytes; i += 2) {
@@ -24,8 +25,8 @@ Result<std::string> parseSerial(std::span<const uint8_t> response) {
     }
     serial.push_back(static_cast<char>(unit & 0xFF));
   }
-  return Error{"serial number response: no terminating NUL in " +
-               std::to_string(kSerialResponseBytes) + " bytes"};
+  return Error::device("serial number response: no terminating NUL in " +
+                       std::to_string(kSerialResponseBytes) + " bytes");
 }
 
 std::vector<uint8_t> encodeSerial(const std::string& serial) {
@@ -38,8 +39,9 @@ std::vector<uint8_t> encodeSerial(const std::string& serial) {
 
 Result<std::vector<FirmwareVersion>> parseFirmwareVersions(std::span<const uint8_t> response) {
   if (response.size() < kFirmwareResponseBytes) {
-    return Error{"firmware versions response: expected " + std::to_string(kFirmwareResponseBytes) +
-                 " bytes, got " + std::to_string(response.size())};
+    return Error::device("firmware versions response: expected " +
+                         std::to_string(kFirmwareResponseBytes) + " bytes, got " +
+                         std::to_string(response.size()));
   }
   std::vector<FirmwareVersion> records;
   for (size_t offset = 0; offset + kFirmwareRecordBytes <= kFirmwareResponseBytes;
@@ -65,14 +67,16 @@ std::vector<uint8_t> encodeFirmwareVersions(const std::vector<FirmwareVersion>& 
 
 Result<std::string> mainFirmwareVersion(const std::vector<FirmwareVersion>& records) {
   if (records.size() <= kMainFirmwareRecord) {
-    return Error{"firmware versions response: no record " + std::to_string(kMainFirmwareRecord)};
+    return Error::device("firmware versions response: no record " +
+                         std::to_string(kMainFirmwareRecord));
   }
   return records[kMainFirmwareRecord].toString();
 }
 
 Result<uint32_t> parseStatus(std::span<const uint8_t> response) {
   if (response.size() < 4) {
-    return Error{"status response: expected 4 bytes, got " + std::to_string(response.size())};
+    return Error::device("status response: expected 4 bytes, got " +
+                         std::to_string(response.size()));
   }
   return readU32(response, 0);
 }

@@ -188,7 +188,7 @@ Result<std::unique_ptr<Kinect2Camera::Session>> Kinect2Camera::openSession() {
   for (const Error* e : {depth ? nullptr : &depth.error(), p0 ? nullptr : &p0.error(),
                          color ? nullptr : &color.error()}) {
     if (e != nullptr) {
-      return Error{name + ": " + e->message};
+      return e->within(name);
     }
   }
   auto decoding = std::make_shared<const Decoding>(*depth, *p0, *color, options_.decoder);

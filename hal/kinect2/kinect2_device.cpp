@@ -34,7 +34,7 @@ Status Kinect2Device::control(uint8_t type, uint8_t request, uint16_t value, uin
   Status status =
       usb_->control(ControlRequest{type, request, value, index}, {}, options_.timeout_ms);
   if (!status) {
-    return Error{std::string(what) + ": " + status.error().message};
+    return Error::device(std::string(what) + ": " + status.error().message);
   }
   return Ok{};
 }
@@ -67,7 +67,7 @@ Status Kinect2Device::bringUp() {
   }
   // U1_ENABLE fails with PIPE when the device enumerated at High-Speed.
   if (Status s = control(kToDevice, kSetFeature, kU1Enable, 0, "SET_FEATURE U1_ENABLE"); !s) {
-    return Error{s.error().message + " (is the Kinect on a USB 3 port?)"};
+    return Error::device(s.error().message + " (is the Kinect on a USB 3 port?)");
   }
   if (Status s = control(kToDevice, kSetFeature, kU2Enable, 0, "SET_FEATURE U2_ENABLE"); !s) {
     return s;
@@ -82,8 +82,8 @@ Status Kinect2Device::bringUp() {
     return bpi.error();
   }
   if (*bpi < kMinIsoBytesPerInterval) {
-    return Error{name() + ": isochronous endpoint 0x84 reserves " + std::to_string(*bpi) +
-                 " bytes per interval, need " + std::to_string(kMinIsoBytesPerInterval)};
+    return Error::device(name() + ": isochronous endpoint 0x84 reserves " + std::to_string(*bpi) +
+                         " bytes per interval, need " + std::to_string(kMinIsoBytesPerInterval));
   }
   return Ok{};
 }
@@ -106,11 +106,11 @@ Result<Kinect2DeviceData> Kinect2Device::start(TransferCallback color, TransferC
   }
   Result<std::vector<FirmwareVersion>> records = parseFirmwareVersions(*firmware);
   if (!records) {
-    return Error{name() + ": " + records.error().message};
+    return Error::device(name() + ": " + records.error().message);
   }
   Result<std::string> main = mainFirmwareVersion(*records);
   if (!main) {
-    return Error{name() + ": " + main.error().message};
+    return Error::device(name() + ": " + main.error().message);
   }
   data.firmware_records = *records;
   data.firmware = *main;
@@ -123,7 +123,7 @@ Result<Kinect2DeviceData> Kinect2Device::start(TransferCallback color, TransferC
   }
   Result<std::string> text = parseSerial(*serial);
   if (!text) {
-    return Error{name() + ": " + text.error().message};
+    return Error::device(name() + ": " + text.error().message);
   }
   data.serial = *text;
   for (const auto& [page, out] : {std::pair{data_page::kDepthParams, &data.depth_params},
@@ -152,7 +152,7 @@ Result<Kinect2DeviceData> Kinect2Device::start(TransferCallback color, TransferC
     }
     Result<uint32_t> status = parseStatus(*r);
     if (!status) {
-      return Error{name() + ": " + status.error().message};
+      return Error::device(name() + ": " + status.error().message);
     }
     data.status = *status;
     data.ready = statusReady(*status);
@@ -162,7 +162,8 @@ Result<Kinect2DeviceData> Kinect2Device::start(TransferCallback color, TransferC
     return r.error();
   }
   if (Status s = usb_->setAltSetting(kDepthInterface, 1); !s) {
-    return Error{s.error().message + " (not enough USB bandwidth? use a controller of its own)"};
+    return Error::device(s.error().message +
+                         " (not enough USB bandwidth? use a controller of its own)");
   }
   if (Result<std::vector<uint8_t>> r = run(readStatusCommand()); !r) {
     return r.error();
@@ -212,7 +213,7 @@ Result<std::string> Kinect2Device::readFirmware() {
   }
   Result<std::vector<FirmwareVersion>> records = parseFirmwareVersions(*firmware);
   if (!records) {
-    return Error{name() + ": " + records.error().message};
+    return Error::device(name() + ": " + records.error().message);
   }
   return mainFirmwareVersion(*records);
 }

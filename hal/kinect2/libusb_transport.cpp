@@ -66,7 +66,7 @@ Error usbError(const std::string& device, const std::string& call, int error) {
   } else if (error == LIBUSB_ERROR_PIPE) {
     hint = " (request stalled)";
   }
-  return Error{device + ": " + call + ": " + libusb_error_name(error) + hint};
+  return Error::device(device + ": " + call + ": " + libusb_error_name(error) + hint);
 }
 
 std::string hex2(unsigned value) {
@@ -227,8 +227,8 @@ class LibusbDevice final : public UsbDevice {
     std::unique_ptr<libusb_config_descriptor, void (*)(libusb_config_descriptor*)> guard(
         config, libusb_free_config_descriptor);
     if (interface >= config->bNumInterfaces || alt >= config->interface[interface].num_altsetting) {
-      return Error{name_ + ": no interface " + std::to_string(interface) + " alt " +
-                   std::to_string(alt)};
+      return Error::device(name_ + ": no interface " + std::to_string(interface) + " alt " +
+                           std::to_string(alt));
     }
     const libusb_interface_descriptor& desc = config->interface[interface].altsetting[alt];
     for (int e = 0; e < desc.bNumEndpoints; ++e) {
@@ -248,8 +248,8 @@ class LibusbDevice final : public UsbDevice {
       libusb_free_ss_endpoint_companion_descriptor(companion);
       return bytes;
     }
-    return Error{name_ + ": no endpoint 0x" + hex2(endpoint) + " at interface " +
-                 std::to_string(interface) + " alt " + std::to_string(alt)};
+    return Error::device(name_ + ": no endpoint 0x" + hex2(endpoint) + " at interface " +
+                         std::to_string(interface) + " alt " + std::to_string(alt));
   }
 
   Status startStream(const StreamPoolConfig& config, TransferCallback callback) override {
@@ -265,7 +265,8 @@ class LibusbDevice final : public UsbDevice {
           libusb_alloc_transfer(config.isochronous ? config.packets_per_transfer : 0);
       if (t == nullptr) {
         freePool(*pool);
-        return Error{name_ + ": cannot allocate transfers for endpoint 0x" + hex2(config.endpoint)};
+        return Error::device(name_ + ": cannot allocate transfers for endpoint 0x" +
+                             hex2(config.endpoint));
       }
       pool->buffers.emplace_back(bytes);
       pool->transfers.push_back(t);
@@ -460,7 +461,7 @@ Result<std::shared_ptr<LibusbTransport>> LibusbTransport::create() {
   auto impl = std::make_shared<Impl>();
   if (const int r = libusb_init(&impl->ctx); r != 0) {
     impl->ctx = nullptr;
-    return Error{std::string("libusb: cannot initialise: ") + libusb_error_name(r)};
+    return Error::device(std::string("libusb: cannot initialise: ") + libusb_error_name(r));
   }
   if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG) != 0) {
     impl->has_hotplug = libusb_hotplug_register_callback(
@@ -523,7 +524,7 @@ Result<std::unique_ptr<UsbDevice>> LibusbTransport::open(const std::string& seri
                              ? "no access to " + deviceName(info) + ": install the udev rule"
                              : deviceName(info) + ": cannot open: " + libusb_error_name(r);
           if (r == LIBUSB_ERROR_ACCESS) {
-            return Error{last_problem};
+            return Error::device(last_problem);
           }
           continue;
         }
@@ -536,7 +537,7 @@ Result<std::unique_ptr<UsbDevice>> LibusbTransport::open(const std::string& seri
           const int r = libusb_reset_device(handle);
           if (r == LIBUSB_ERROR_NOT_FOUND) {
             libusb_close(handle);
-            return Error{"re-enumerated"};
+            return Error::device("re-enumerated");
           }
           if (r != 0) {
             libusb_close(handle);
@@ -548,11 +549,12 @@ Result<std::unique_ptr<UsbDevice>> LibusbTransport::open(const std::string& seri
       }
       // Only an open that failed ("unavailable right now") is worth another try.
       if (last_problem.empty()) {
-        return Error{"no Kinect v2" + (serial.empty() ? std::string() : " with serial " + serial) +
-                     " attached"};
+        return Error::device("no Kinect v2" +
+                             (serial.empty() ? std::string() : " with serial " + serial) +
+                             " attached");
       }
       if (attempt >= 9) {
-        return Error{last_problem};
+        return Error::device(last_problem);
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }

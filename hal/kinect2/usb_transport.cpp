@@ -24,7 +24,7 @@ const char* toString(TransferStatus status) {
 }
 
 Error transferError(const std::string& device, const std::string& call, TransferStatus status) {
-  return Error{device + ": " + call + ": " + toString(status)};
+  return Error::device(device + ": " + call + ": " + toString(status));
 }
 
 namespace {

@@ -151,7 +151,7 @@ Result<std::unique_ptr<KmsDisplay>> KmsDisplay::open(KmsOptions options, const D
   const std::vector<std::string> paths =
       auto_card ? cards.list() : std::vector<std::string>{options.card};
   if (paths.empty()) {
-    return Error{"kms: no DRM card (/dev/dri/card*)"};
+    return Error::device("kms: no DRM card (/dev/dri/card*)");
   }
   const auto logLine = [&options](const std::string& line) {
     if (options.log) {
@@ -213,7 +213,7 @@ Result<std::unique_ptr<KmsDisplay>> KmsDisplay::open(KmsOptions options, const D
     }
     tried += (tried.empty() ? "" : "; ") + problem.message;
   }
-  return Error{"kms: no card with a usable connector: " + tried};
+  return Error::device("kms: no card with a usable connector: " + tried);
 }
 
 Status KmsDisplay::setUp() {
@@ -250,10 +250,12 @@ Status KmsDisplay::setUp() {
   } else if (const std::optional<ModeRequest> request = parseModeRequest(options_.mode)) {
     mode = pickMode(offered, *request);
   } else {
-    return Error{where() + ": mode \"" + options_.mode + "\" does not read WxH or WxH@R"};
+    return Error::configuration(where() + ": mode \"" + options_.mode +
+                                "\" does not read WxH or WxH@R");
   }
   if (mode == nullptr) {
-    return Error{where() + ": no mode " + options_.mode + "; offered: " + modeList(offered)};
+    return Error::device(where() + ": no mode " + options_.mode +
+                         "; offered: " + modeList(offered));
   }
   return setMode(*mode);
 }
@@ -274,8 +276,9 @@ Status KmsDisplay::ensureMaster() {
   if (device_->isMaster() || device_->setMaster()) {
     return Ok{};
   }
-  return Error{device_->path() +
-               ": another process holds DRM master (a desktop or another lensletd?); will retry"};
+  return Error::device(
+      device_->path() +
+      ": another process holds DRM master (a desktop or another lensletd?); will retry");
 }
 
 Status KmsDisplay::chooseCrtc() {
@@ -311,7 +314,7 @@ Status KmsDisplay::chooseCrtc() {
       }
     }
   }
-  return Error{where() + ": no CRTC can drive this connector"};
+  return Error::device(where() + ": no CRTC can drive this connector");
 }
 
 Status KmsDisplay::prepareAtomic() {
@@ -351,14 +354,15 @@ Status KmsDisplay::prepareAtomic() {
     for (const auto& w : wanted) {
       const std::optional<uint32_t> pid = propertyId(*props, w.name);
       if (!pid) {
-        return Error{"plane " + std::to_string(id) + " has no " + w.name + " property"};
+        return Error::device("plane " + std::to_string(id) + " has no " + w.name + " property");
       }
       *w.id = *pid;
     }
     break;
   }
   if (plane_id_ == 0) {
-    return Error{"no primary plane for CRTC " + std::to_string(crtc_id_) + " takes XRGB8888"};
+    return Error::device("no primary plane for CRTC " + std::to_string(crtc_id_) +
+                         " takes XRGB8888");
   }
   Result<std::vector<DrmProperty>> conn =
       device_->properties(connector_.id, DrmObjectType::Connector);
@@ -373,7 +377,7 @@ Status KmsDisplay::prepareAtomic() {
   const std::optional<uint32_t> mode_id = propertyId(*crtc, "MODE_ID");
   const std::optional<uint32_t> active = propertyId(*crtc, "ACTIVE");
   if (!conn_crtc || !mode_id || !active) {
-    return Error{"the connector or CRTC lacks CRTC_ID / MODE_ID / ACTIVE"};
+    return Error::device("the connector or CRTC lacks CRTC_ID / MODE_ID / ACTIVE");
   }
   ids_.connector_crtc_id = *conn_crtc;
   ids_.crtc_mode_id = *mode_id;
@@ -474,11 +478,11 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
   }
   const DrmModeInfo* info = findMode(mode);
   if (info == nullptr) {
-    return Error{where() + ": no mode " + mode.name + "; offered: " + modeList(modes())};
+    return Error::device(where() + ": no mode " + mode.name + "; offered: " + modeList(modes()));
   }
   const DrmModeInfo timing = *info;
   if (Status status = makeBuffers(timing.hdisplay, timing.vdisplay); !status) {
-    return Error{where() + ": " + status.error().message};
+    return Error::device(where() + ": " + status.error().message);
   }
   std::memset(buffers_[0].map, 0, buffers_[0].dumb.size);  // black; a write, never a read
   front_ = 0;
@@ -486,7 +490,7 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
   if (atomic_) {
     Result<uint32_t> blob = device_->createModeBlob(timing);
     if (!blob) {
-      return Error{where() + ": " + blob.error().message};
+      return Error::device(where() + ": " + blob.error().message);
     }
     const std::vector<AtomicProperty> request =
         modesetRequest(*blob, buffers_[0].fb_id, timing.hdisplay, timing.vdisplay);
@@ -503,7 +507,8 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
       modeset.allow_modeset = true;  // blocking, and no flip event to wait for
       if (Status done = device_->atomicCommit(request, modeset, 0); !done) {
         static_cast<void>(device_->destroyBlob(*blob));
-        return Error{where() + ": modeset to " + mode.name + " failed: " + done.error().message};
+        return Error::device(where() + ": modeset to " + mode.name +
+                             " failed: " + done.error().message);
       }
       if (mode_blob_ != 0) {
         static_cast<void>(device_->destroyBlob(mode_blob_));
@@ -514,7 +519,8 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
   if (!atomic_) {
     if (Status done = device_->setCrtc(crtc_id_, buffers_[0].fb_id, 0, 0, {connector_.id}, timing);
         !done) {
-      return Error{where() + ": modeset to " + mode.name + " failed: " + done.error().message};
+      return Error::device(where() + ": modeset to " + mode.name +
+                           " failed: " + done.error().message);
     }
   }
   link_lost_ = false;
@@ -526,8 +532,8 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
 
 Status KmsDisplay::commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) {
   if (link_lost_) {
-    return Error{where() + ": panel disconnected; frame " + std::to_string(sequence) +
-                 " not shown"};
+    return Error::device(where() + ": panel disconnected; frame " + std::to_string(sequence) +
+                         " not shown");
   }
   const size_t next = (front_ + 1) % buffers_.size();
   Buffer& target = buffers_[next];
@@ -548,8 +554,8 @@ Status KmsDisplay::commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) {
     status = device_->pageFlip(crtc_id_, target.fb_id, sequence);
   }
   if (!status) {
-    return Error{where() + ": flip to frame " + std::to_string(sequence) +
-                 " failed: " + status.error().message};
+    return Error::device(where() + ": flip to frame " + std::to_string(sequence) +
+                         " failed: " + status.error().message);
   }
   in_flight_ = InFlight{sequence, next};
   return Ok{};

@@ -129,13 +129,13 @@ void onPageFlip(int /*fd*/, unsigned int /*sequence*/, unsigned int tv_sec, unsi
 }  // namespace
 
 Error LibdrmDevice::failure(const char* call, int err) const {
-  return Error{path_ + ": " + call + ": " + std::strerror(err)};
+  return Error::device(path_ + ": " + call + ": " + std::strerror(err));
 }
 
 Result<std::unique_ptr<DrmDevice>> LibdrmDevice::open(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
   if (fd < 0) {
-    return Error{path + ": cannot open: " + std::strerror(errno)};
+    return Error::device(path + ": cannot open: " + std::strerror(errno));
   }
   return std::unique_ptr<DrmDevice>(new LibdrmDevice(path, UniqueFd(fd)));
 }

@@ -63,13 +63,13 @@ bool isInside(std::string_view file, std::string_view subfolder) {
 Result<std::vector<uint8_t>> readBytes(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{fmt::format("color_as_sent file '{}' cannot be opened: {}", path.string(),
-                             std::strerror(errno))};
+    return Error::configuration(fmt::format("color_as_sent file '{}' cannot be opened: {}",
+                                            path.string(), std::strerror(errno)));
   }
   std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
                              std::istreambuf_iterator<char>());
   if (in.bad()) {
-    return Error{fmt::format("color_as_sent file '{}': read error", path.string())};
+    return Error::configuration(fmt::format("color_as_sent file '{}': read error", path.string()));
   }
   return bytes;
 }
@@ -79,28 +79,30 @@ Result<std::vector<uint8_t>> readBytes(const fs::path& path) {
 Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
-    return Error{
-        fmt::format("recording folder '{}' does not exist or is not a folder", folder.string())};
+    return Error::configuration(
+        fmt::format("recording folder '{}' does not exist or is not a folder", folder.string()));
   }
   RecordingReader reader;
   reader.folder_ = folder;
   Result<CameraModel> camera = loadCameraFile(folder / kCameraFileName);
   if (!camera) {
-    return Error{fmt::format("recording '{}': {}", folder.string(), camera.error().message)};
+    return Error::configuration(
+        fmt::format("recording '{}': {}", folder.string(), camera.error().message));
   }
   reader.camera_ = *camera;
 
   const std::string csv = (folder / kFramesFileName).string();
   std::ifstream in(folder / kFramesFileName, std::ios::binary);
   if (!in) {
-    return Error{fmt::format("{}: cannot open (a recording needs its frame list)", csv)};
+    return Error::configuration(
+        fmt::format("{}: cannot open (a recording needs its frame list)", csv));
   }
   std::string line;
   int number = 0;
   size_t fields = 0;   // of the header, for every row
   std::string header;  // for messages
   const auto fail = [&](const std::string& what) {
-    return Error{fmt::format("{}:{}: {}", csv, number, what)};
+    return Error::configuration(fmt::format("{}:{}: {}", csv, number, what));
   };
   while (std::getline(in, line)) {
     ++number;
@@ -161,13 +163,14 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
     reader.entries_.push_back(std::move(entry));
   }
   if (in.bad()) {
-    return Error{fmt::format("{}: read error", csv)};
+    return Error::configuration(fmt::format("{}: read error", csv));
   }
   if (number == 0) {
-    return Error{fmt::format("{}: empty, expected the header '{}'", csv, kFramesHeader)};
+    return Error::configuration(
+        fmt::format("{}: empty, expected the header '{}'", csv, kFramesHeader));
   }
   if (reader.entries_.empty()) {
-    return Error{fmt::format("{}: no frames (only the header)", csv)};
+    return Error::configuration(fmt::format("{}: no frames (only the header)", csv));
   }
   return reader;
 }
@@ -175,8 +178,8 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
 Result<RgbdFrame> RecordingReader::load(size_t i) const {
   const RecordingEntry& entry = entries_.at(i);
   const auto where = [&](const Error& error) {
-    return Error{
-        fmt::format("{}:{}: {}", (folder_ / kFramesFileName).string(), entry.line, error.message)};
+    return Error::configuration(
+        fmt::format("{}:{}: {}", (folder_ / kFramesFileName).string(), entry.line, error.message));
   };
   RgbdFrame frame;
   Result<cv::Mat> depth =

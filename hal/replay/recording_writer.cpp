@@ -45,13 +45,13 @@ bool startsLikeJpeg(std::span<const uint8_t> bytes) {
 Status writeBytes(const fs::path& path, std::span<const uint8_t> bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
-    return Error{fmt::format("cannot create '{}': {}", path.string(), std::strerror(errno))};
+    return Error::io(fmt::format("cannot create '{}': {}", path.string(), std::strerror(errno)));
   }
   out.write(reinterpret_cast<const char*>(bytes.data()),
             static_cast<std::streamsize>(bytes.size()));
   out.close();
   if (!out) {
-    return Error{fmt::format("cannot write '{}'", path.string())};
+    return Error::io(fmt::format("cannot write '{}'", path.string()));
   }
   return Ok{};
 }
@@ -65,29 +65,30 @@ Result<RecordingWriter> RecordingWriter::create(const fs::path& folder) {
   std::error_code ec;
   if (fs::exists(folder, ec)) {
     if (!fs::is_directory(folder, ec)) {
-      return Error{
-          fmt::format("recording folder '{}' exists and is not a folder", folder.string())};
+      return Error::io(
+          fmt::format("recording folder '{}' exists and is not a folder", folder.string()));
     }
     if (!fs::is_empty(folder, ec)) {
-      return Error{fmt::format(
+      return Error::io(fmt::format(
           "recording folder '{}' is not empty; choose a new folder (nothing is overwritten)",
-          folder.string())};
+          folder.string()));
     }
   }
   for (const fs::path& dir : {folder, folder / kDepthFolder, folder / kColorFolder}) {
     fs::create_directories(dir, ec);
     if (ec) {
-      return Error{fmt::format("cannot create folder '{}': {}", dir.string(), ec.message())};
+      return Error::io(fmt::format("cannot create folder '{}': {}", dir.string(), ec.message()));
     }
   }
   const fs::path frames_path = folder / kFramesFileName;
   std::ofstream frames(frames_path, std::ios::binary | std::ios::trunc);
   if (!frames) {
-    return Error{fmt::format("cannot create '{}': {}", frames_path.string(), std::strerror(errno))};
+    return Error::io(
+        fmt::format("cannot create '{}': {}", frames_path.string(), std::strerror(errno)));
   }
   frames << kFramesHeader << '\n' << std::flush;
   if (!frames) {
-    return Error{fmt::format("cannot write '{}'", frames_path.string())};
+    return Error::io(fmt::format("cannot write '{}'", frames_path.string()));
   }
   return RecordingWriter(folder, std::move(frames));
 }
@@ -95,25 +96,25 @@ Result<RecordingWriter> RecordingWriter::create(const fs::path& folder) {
 Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> color_jpeg) {
   const size_t index = count_ + 1;
   if (frame.depth_mm.type() != CV_32FC1 || frame.depth_mm.empty()) {
-    return Error{
+    return Error::io(
         fmt::format("recording '{}': frame {} (sequence {}): depth is not a CV_32FC1 image",
-                    folder_.string(), index, frame.sequence)};
+                    folder_.string(), index, frame.sequence));
   }
   if (color_jpeg.empty() && !frame.color.empty() && frame.color.type() != CV_8UC3) {
-    return Error{fmt::format("recording '{}': frame {} (sequence {}): colour is not CV_8UC3",
-                             folder_.string(), index, frame.sequence)};
+    return Error::io(fmt::format("recording '{}': frame {} (sequence {}): colour is not CV_8UC3",
+                                 folder_.string(), index, frame.sequence));
   }
   if (!color_jpeg.empty() && !startsLikeJpeg(color_jpeg)) {
-    return Error{
+    return Error::io(
         fmt::format("recording '{}': frame {} (sequence {}): the colour bytes are not a "
                     "JPEG (no FF D8 start marker)",
-                    folder_.string(), index, frame.sequence)};
+                    folder_.string(), index, frame.sequence));
   }
   if (frame.color_as_sent && !startsLikeJpeg(*frame.color_as_sent)) {
-    return Error{
+    return Error::io(
         fmt::format("recording '{}': frame {} (sequence {}): color_as_sent is not a JPEG "
                     "(no FF D8 start marker)",
-                    folder_.string(), index, frame.sequence)};
+                    folder_.string(), index, frame.sequence));
   }
   if (!camera_) {
     if (Status s = writeCameraFile(folder_ / kCameraFileName, frame.camera,
@@ -123,10 +124,10 @@ Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> 
     }
     camera_ = frame.camera;
   } else if (formatCameraFile(*camera_) != formatCameraFile(frame.camera)) {
-    return Error{
+    return Error::io(
         fmt::format("recording '{}': frame {} (sequence {}) has another camera model than {}; one "
                     "recording holds one camera",
-                    folder_.string(), index, frame.sequence, kCameraFileName)};
+                    folder_.string(), index, frame.sequence, kCameraFileName));
   }
 
   const std::string depth_name = frameFileName(kDepthFolder, index, "png");
@@ -153,7 +154,7 @@ Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> 
     const fs::path dir = folder_ / kColorAsSentFolder;
     fs::create_directories(dir, ec);
     if (ec) {
-      return Error{fmt::format("cannot create folder '{}': {}", dir.string(), ec.message())};
+      return Error::io(fmt::format("cannot create folder '{}': {}", dir.string(), ec.message()));
     }
     color_as_sent_name = frameFileName(kColorAsSentFolder, index, "jpg");
     if (Status s = writeBytes(folder_ / color_as_sent_name, *frame.color_as_sent); !s) {
@@ -164,7 +165,7 @@ Status RecordingWriter::append(const RgbdFrame& frame, std::span<const uint8_t> 
                          depth_name, color_name, color_as_sent_name)
           << std::flush;
   if (!frames_) {
-    return Error{fmt::format("cannot write '{}'", (folder_ / kFramesFileName).string())};
+    return Error::io(fmt::format("cannot write '{}'", (folder_ / kFramesFileName).string()));
   }
   count_ = index;
   color_as_sent_count_ += frame.color_as_sent ? 1 : 0;

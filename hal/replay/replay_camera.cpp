@@ -63,7 +63,7 @@ Result<std::unique_ptr<DepthCamera>> ReplayCamera::create(const BackendContext& 
   if (!recording) {
     const std::string where =
         ctx.settings_path.empty() ? std::string("camera.replay") : ctx.settings_path;
-    return Error{where + ".folder: " + recording.error().message};
+    return recording.error().within(where + ".folder");
   }
   return std::unique_ptr<DepthCamera>(
       std::make_unique<ReplayCamera>(ctx.clock, std::move(recording).value(), options));

@@ -29,7 +29,7 @@ class Registry {
       const std::lock_guard lock(mutex_);
       const auto it = factories_.find(name);
       if (it == factories_.end()) {
-        return Error{unknown(name)};
+        return Error::configuration(unknown(name));
       }
       factory = it->second;
     }

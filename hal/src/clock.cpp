@@ -91,7 +91,7 @@ std::unique_ptr<Clock::Waiter> SteadyClock::createWaiter() {
 Result<std::unique_ptr<Timer>> SteadyClock::createTimer() {
   const int fd = ::timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
   if (fd < 0) {
-    return Error{std::string("timerfd_create: ") + std::strerror(errno)};
+    return Error::device(std::string("timerfd_create: ") + std::strerror(errno));
   }
   return std::unique_ptr<Timer>(std::make_unique<SteadyTimer>(UniqueFd(fd)));
 }

@@ -34,8 +34,8 @@ Status Display::setMode(const DisplayMode& mode) {
     for (const DisplayMode& m : offered) {
       list += (list.empty() ? "" : ", ") + m.name + (m.preferred ? " (preferred)" : "");
     }
-    return Error{"display: no mode " + modeName(mode.width, mode.height, mode.refresh_hz) +
-                 "; offered: " + (list.empty() ? "none" : list)};
+    return Error::device("display: no mode " + modeName(mode.width, mode.height, mode.refresh_hz) +
+                         "; offered: " + (list.empty() ? "none" : list));
   }
   in_flight_.reset();
   queued_sequence_.reset();

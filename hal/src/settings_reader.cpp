@@ -73,7 +73,7 @@ void SettingsReader::failAt(uint32_t line, const std::string& dotted_key,
     text.append(dotted_key).append(": ");
   }
   text.append(message);
-  state_->error = Error{std::move(text)};
+  state_->error = Error::configuration(std::move(text));
 }
 
 void SettingsReader::fail(std::string_view key, const std::string& message) {

@@ -21,7 +21,7 @@ void UniqueFd::reset(int fd) {
 Result<UniqueFd> makeEventFd() {
   const int fd = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (fd < 0) {
-    return Error{std::string("eventfd: ") + std::strerror(errno)};
+    return Error::device(std::string("eventfd: ") + std::strerror(errno));
   }
   return UniqueFd(fd);
 }

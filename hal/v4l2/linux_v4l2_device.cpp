@@ -38,7 +38,7 @@ int LinuxV4l2Device::xioctl(unsigned long request, void* arg) const {
 }
 
 Error LinuxV4l2Device::failure(const char* what, int err) const {
-  return Error{path_ + ": " + what + ": " + std::strerror(err)};
+  return Error::device(path_ + ": " + what + ": " + std::strerror(err));
 }
 
 Status LinuxV4l2Device::open() {

@@ -152,7 +152,7 @@ Status V4l2Camera::drain(V4l2Stream& stream, bool depth, bool poll_error) {
     any = true;
   }
   if (poll_error && !any) {
-    return Error{stream.path() + ": poll: the node reports an error"};
+    return Error::device(stream.path() + ": poll: the node reports an error");
   }
   return Ok{};
 }
@@ -199,7 +199,7 @@ void V4l2Camera::run(const std::stop_token& stop, std::unique_ptr<Clock::Waiter>
       if (errno == EINTR) {
         continue;
       }
-      status = Error{std::string("poll: ") + std::strerror(errno)};
+      status = Error::device(std::string("poll: ") + std::strerror(errno));
     }
     if (stop.stop_requested()) {
       return;
@@ -275,10 +275,10 @@ Result<std::unique_ptr<DepthCamera>> V4l2Camera::create(const BackendContext& ct
     return model.error();
   }
   const auto mismatch = [&](const std::string& which, const Intrinsics& in, int w, int h) {
-    return Error{model_path.string() + ": [" + which + "] is " + std::to_string(in.width) + "x" +
-                 std::to_string(in.height) + ", but " + reader.dotted(which + "_width") + " x " +
-                 reader.dotted(which + "_height") + " is " + std::to_string(w) + "x" +
-                 std::to_string(h)};
+    return Error::configuration(
+        model_path.string() + ": [" + which + "] is " + std::to_string(in.width) + "x" +
+        std::to_string(in.height) + ", but " + reader.dotted(which + "_width") + " x " +
+        reader.dotted(which + "_height") + " is " + std::to_string(w) + "x" + std::to_string(h));
   };
   if (model->depth.width != depth_width || model->depth.height != depth_height) {
     return mismatch("depth", model->depth, depth_width, depth_height);

@@ -27,8 +27,8 @@ Result<PixFormat> negotiateFormat(V4l2Device& device, const FormatRequest& reque
     return caps.error();
   }
   if (!caps->video_capture || !caps->streaming) {
-    return Error{node + ": not a streaming video capture node (driver " + caps->driver +
-                 ", card '" + caps->card + "'), cannot be the " + request.role + " node"};
+    return Error::device(node + ": not a streaming video capture node (driver " + caps->driver +
+                         ", card '" + caps->card + "'), cannot be the " + request.role + " node");
   }
   Result<std::vector<FormatDesc>> offered = device.formats();
   if (!offered) {
@@ -42,8 +42,9 @@ Result<PixFormat> negotiateFormat(V4l2Device& device, const FormatRequest& reque
     for (const FormatDesc& f : *offered) {
       list += (list.empty() ? "" : ", ") + fourccName(f.pixelformat) + " (" + f.description + ")";
     }
-    return Error{node + ": " + request.role + " format " + wanted +
-                 " is not offered; the node offers " + (list.empty() ? "no formats" : list)};
+    return Error::device(node + ": " + request.role + " format " + wanted +
+                         " is not offered; the node offers " +
+                         (list.empty() ? "no formats" : list));
   }
   Result<std::vector<FrameSizeRange>> sizes = device.frameSizes(request.pixelformat);
   if (!sizes) {
@@ -59,9 +60,9 @@ Result<PixFormat> negotiateFormat(V4l2Device& device, const FormatRequest& reque
     for (const FrameSizeRange& r : *sizes) {
       list += (list.empty() ? "" : ", ") + rangeText(r);
     }
-    return Error{node + ": " + request.role + " " + wanted + " " +
-                 sizeText(request.width, request.height) + " is not offered; " + wanted +
-                 " sizes: " + list};
+    return Error::device(node + ": " + request.role + " " + wanted + " " +
+                         sizeText(request.width, request.height) + " is not offered; " + wanted +
+                         " sizes: " + list);
   }
   PixFormat ask;
   ask.width = request.width;
@@ -73,9 +74,9 @@ Result<PixFormat> negotiateFormat(V4l2Device& device, const FormatRequest& reque
   }
   if (set->pixelformat != request.pixelformat || set->width != request.width ||
       set->height != request.height) {
-    return Error{node + ": VIDIOC_S_FMT: asked for " + wanted + " " +
-                 sizeText(request.width, request.height) + ", the driver set " +
-                 fourccName(set->pixelformat) + " " + sizeText(set->width, set->height)};
+    return Error::device(node + ": VIDIOC_S_FMT: asked for " + wanted + " " +
+                         sizeText(request.width, request.height) + ", the driver set " +
+                         fourccName(set->pixelformat) + " " + sizeText(set->width, set->height));
   }
   if (Status rate = device.setFrameRate(request.fps); !rate) {
     return rate.error();

@@ -22,9 +22,9 @@ Status checkSize(size_t bytesused, const PixFormat& format, size_t bytes_per_pix
   const size_t needed =
       format.height == 0 ? 0 : stride * (format.height - 1) + format.width * bytes_per_pixel;
   if (bytesused < needed) {
-    return Error{fourccName(format.pixelformat) + " " + std::to_string(format.width) + "x" +
-                 std::to_string(format.height) + " frame has " + std::to_string(bytesused) +
-                 " bytes, needs " + std::to_string(needed)};
+    return Error::device(fourccName(format.pixelformat) + " " + std::to_string(format.width) + "x" +
+                         std::to_string(format.height) + " frame has " + std::to_string(bytesused) +
+                         " bytes, needs " + std::to_string(needed));
   }
   return Ok{};
 }
@@ -46,7 +46,7 @@ cv::Vec3b yuvToBgr(int y, int u, int v) {
 Result<cv::Mat> depthToMillimetres(const uint8_t* data, size_t bytesused, const PixFormat& format,
                                    double scale_mm) {
   if (format.pixelformat != kPixZ16 && format.pixelformat != kPixY16) {
-    return Error{"not a depth format: " + fourccName(format.pixelformat)};
+    return Error::device("not a depth format: " + fourccName(format.pixelformat));
   }
   if (Status s = checkSize(bytesused, format, 2); !s) {
     return s.error();
@@ -74,18 +74,18 @@ Result<cv::Mat> colorToBgr(const uint8_t* data, size_t bytesused, const PixForma
     const cv::Mat encoded(1, static_cast<int>(bytesused), CV_8UC1, const_cast<uint8_t*>(data));
     cv::Mat bgr = cv::imdecode(encoded, cv::IMREAD_COLOR);
     if (bgr.empty()) {
-      return Error{"MJPG frame of " + std::to_string(bytesused) + " bytes does not decode"};
+      return Error::device("MJPG frame of " + std::to_string(bytesused) + " bytes does not decode");
     }
     if (bgr.cols != w || bgr.rows != h) {
-      return Error{"MJPG frame decodes to " + std::to_string(bgr.cols) + "x" +
-                   std::to_string(bgr.rows) + ", the format is " + std::to_string(w) + "x" +
-                   std::to_string(h)};
+      return Error::device("MJPG frame decodes to " + std::to_string(bgr.cols) + "x" +
+                           std::to_string(bgr.rows) + ", the format is " + std::to_string(w) + "x" +
+                           std::to_string(h));
     }
     return bgr;
   }
   if (format.pixelformat == kPixYuyv) {
     if (format.width % 2 != 0) {
-      return Error{"YUYV needs an even width, not " + std::to_string(w)};
+      return Error::device("YUYV needs an even width, not " + std::to_string(w));
     }
     if (Status s = checkSize(bytesused, format, 2); !s) {
       return s.error();
@@ -117,7 +117,7 @@ Result<cv::Mat> colorToBgr(const uint8_t* data, size_t bytesused, const PixForma
     }
     return bgr;
   }
-  return Error{"not a colour format: " + fourccName(format.pixelformat)};
+  return Error::device("not a colour format: " + fourccName(format.pixelformat));
 }
 
 }  // namespace lenslet::hal::v4l2

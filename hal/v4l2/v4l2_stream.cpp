@@ -34,8 +34,8 @@ Status V4l2Stream::start() {
     return fail(granted.error());
   }
   if (*granted < 2) {
-    return fail(Error{device_.path() + ": VIDIOC_REQBUFS: the driver granted " +
-                      std::to_string(*granted) + " buffers, 2 at least are needed"});
+    return fail(Error::device(device_.path() + ": VIDIOC_REQBUFS: the driver granted " +
+                              std::to_string(*granted) + " buffers, 2 at least are needed"));
   }
   for (uint32_t i = 0; i < *granted; ++i) {
     Result<BufferPlacement> placement = device_.queryBuffer(i);
@@ -88,8 +88,9 @@ Result<bool> V4l2Stream::dequeueOne(const Consumer& use) {
   }
   const DequeuedBuffer& buffer = **got;
   if (buffer.index >= buffers_.size()) {
-    return Error{device_.path() + ": VIDIOC_DQBUF: buffer index " + std::to_string(buffer.index) +
-                 " out of " + std::to_string(buffers_.size())};
+    return Error::device(device_.path() + ": VIDIOC_DQBUF: buffer index " +
+                         std::to_string(buffer.index) + " out of " +
+                         std::to_string(buffers_.size()));
   }
   const Mapped& mapped = buffers_[buffer.index];
   DequeuedBuffer clamped = buffer;

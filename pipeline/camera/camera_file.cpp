@@ -38,8 +38,8 @@ class Checker {
   explicit Checker(const std::string& source) : source_(source) {}
 
   Error at(const toml::node& node, std::string_view key, std::string_view problem) const {
-    return Error{
-        fmt::format("{}:{}: key '{}' {}", source_, node.source().begin.line, key, problem)};
+    return Error::configuration(
+        fmt::format("{}:{}: key '{}' {}", source_, node.source().begin.line, key, problem));
   }
 
   // Refuses keys not in `allowed` (typos would otherwise silently keep defaults).
@@ -56,9 +56,9 @@ class Checker {
           list += list.empty() ? "" : ", ";
           list += a;
         }
-        return Error{fmt::format("{}:{}: unknown {} '{}' (allowed here: {})", source_,
-                                 key.source().begin.line, node.is_table() ? "table" : "key",
-                                 joinKey(prefix, key.str()), list)};
+        return Error::configuration(fmt::format(
+            "{}:{}: unknown {} '{}' (allowed here: {})", source_, key.source().begin.line,
+            node.is_table() ? "table" : "key", joinKey(prefix, key.str()), list));
       }
     }
     return Ok{};
@@ -70,10 +70,11 @@ class Checker {
       return node;
     }
     if (table_name.empty()) {
-      return Error{fmt::format("{}: missing required table [{}]", source_, key)};
+      return Error::configuration(fmt::format("{}: missing required table [{}]", source_, key));
     }
-    return Error{fmt::format("{}:{}: missing required key '{}' in table [{}]", source_,
-                             table.source().begin.line, joinKey(table_name, key), table_name)};
+    return Error::configuration(fmt::format("{}:{}: missing required key '{}' in table [{}]",
+                                            source_, table.source().begin.line,
+                                            joinKey(table_name, key), table_name));
   }
 
   Result<const toml::table*> asTable(const toml::node& node, std::string_view key) const {
@@ -294,20 +295,21 @@ Result<CameraModel> parseCameraFile(std::string_view text, const std::string& so
 Result<CameraModel> loadCameraFile(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
-    return Error{fmt::format("camera file '{}' does not exist", path.string())};
+    return Error::configuration(fmt::format("camera file '{}' does not exist", path.string()));
   }
   if (std::filesystem::is_directory(path, ec)) {
-    return Error{fmt::format("camera file '{}' is a directory, not a file", path.string())};
+    return Error::configuration(
+        fmt::format("camera file '{}' is a directory, not a file", path.string()));
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{
-        fmt::format("cannot open camera file '{}': {}", path.string(), std::strerror(errno))};
+    return Error::configuration(
+        fmt::format("cannot open camera file '{}': {}", path.string(), std::strerror(errno)));
   }
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) {
-    return Error{fmt::format("cannot read camera file '{}'", path.string())};
+    return Error::configuration(fmt::format("cannot read camera file '{}'", path.string()));
   }
   return parseCameraFile(text.str(), path.string());
 }
@@ -353,13 +355,13 @@ Status writeCameraFile(const std::filesystem::path& path, const CameraModel& mod
   const std::string text = formatCameraFile(model, description);
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
-    return Error{
-        fmt::format("cannot create camera file '{}': {}", path.string(), std::strerror(errno))};
+    return Error::configuration(
+        fmt::format("cannot create camera file '{}': {}", path.string(), std::strerror(errno)));
   }
   out << text;
   out.close();
   if (!out) {
-    return Error{fmt::format("cannot write camera file '{}'", path.string())};
+    return Error::configuration(fmt::format("cannot write camera file '{}'", path.string()));
   }
   return Ok{};
 }

@@ -55,20 +55,20 @@ std::string describeType(int type) {
 Result<cv::Mat> readUnchanged(const std::filesystem::path& path, const char* what) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
-    return Error{fmt::format("{} '{}' does not exist", what, path.string())};
+    return Error::io(fmt::format("{} '{}' does not exist", what, path.string()));
   }
   if (!std::filesystem::is_regular_file(path, ec)) {
-    return Error{fmt::format("{} '{}' is not a regular file", what, path.string())};
+    return Error::io(fmt::format("{} '{}' is not a regular file", what, path.string()));
   }
   cv::Mat image;
   try {
     image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
-    return Error{fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), e.what())};
+    return Error::io(fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), e.what()));
   }
   if (image.empty()) {
-    return Error{fmt::format("{} '{}' is unreadable or not an image OpenCV can decode", what,
-                             path.string())};
+    return Error::io(fmt::format("{} '{}' is unreadable or not an image OpenCV can decode", what,
+                                 path.string()));
   }
   return image;
 }
@@ -76,9 +76,9 @@ Result<cv::Mat> readUnchanged(const std::filesystem::path& path, const char* wha
 Status checkSize(const cv::Mat& image, const std::filesystem::path& path, const char* what,
                  const Intrinsics& expected, const char* camera) {
   if (image.cols != expected.width || image.rows != expected.height) {
-    return Error{fmt::format("{} '{}' is {}x{}, but the camera file's {} camera is {}x{}", what,
-                             path.string(), image.cols, image.rows, camera, expected.width,
-                             expected.height)};
+    return Error::io(fmt::format("{} '{}' is {}x{}, but the camera file's {} camera is {}x{}", what,
+                                 path.string(), image.cols, image.rows, camera, expected.width,
+                                 expected.height));
   }
   return Ok{};
 }
@@ -86,8 +86,8 @@ Status checkSize(const cv::Mat& image, const std::filesystem::path& path, const 
 // 8-bit 1/3/4-channel to BGR.
 Result<cv::Mat> toBgr8(const cv::Mat& image, const std::filesystem::path& path, const char* what) {
   if (image.depth() != CV_8U) {
-    return Error{fmt::format("{} '{}' is {}, expected 8-bit with 1, 3 or 4 channels", what,
-                             path.string(), describeType(image.type()))};
+    return Error::io(fmt::format("{} '{}' is {}, expected 8-bit with 1, 3 or 4 channels", what,
+                                 path.string(), describeType(image.type())));
   }
   cv::Mat bgr;
   switch (image.channels()) {
@@ -101,8 +101,8 @@ Result<cv::Mat> toBgr8(const cv::Mat& image, const std::filesystem::path& path, 
       cv::cvtColor(image, bgr, cv::COLOR_BGRA2BGR);
       break;
     default:
-      return Error{fmt::format("{} '{}' is {}, expected 8-bit with 1, 3 or 4 channels", what,
-                               path.string(), describeType(image.type()))};
+      return Error::io(fmt::format("{} '{}' is {}, expected 8-bit with 1, 3 or 4 channels", what,
+                                   path.string(), describeType(image.type())));
   }
   return bgr;
 }
@@ -113,16 +113,16 @@ Result<cv::Mat> loadDepthImage(const std::filesystem::path& path, double units_p
                                const Intrinsics& expected) {
   constexpr const char* kWhat = "depth image";
   if (!(units_per_metre > 0.0) || !std::isfinite(units_per_metre)) {
-    return Error{fmt::format("depth image '{}': units per metre must be > 0, found {}",
-                             path.string(), units_per_metre)};
+    return Error::io(fmt::format("depth image '{}': units per metre must be > 0, found {}",
+                                 path.string(), units_per_metre));
   }
   Result<cv::Mat> raw = readUnchanged(path, kWhat);
   if (!raw) {
     return raw;
   }
   if (raw->type() != CV_16UC1) {
-    return Error{fmt::format("depth image '{}' is {}, expected 16-bit 1-channel", path.string(),
-                             describeType(raw->type()))};
+    return Error::io(fmt::format("depth image '{}' is {}, expected 16-bit 1-channel", path.string(),
+                                 describeType(raw->type())));
   }
   if (Status s = checkSize(*raw, path, kWhat, expected, "depth"); !s) {
     return s.error();
@@ -167,13 +167,13 @@ Result<RgbdFrame> loadRgbdFrame(const CameraModel& camera, const std::filesystem
 
 Status writeImage(const std::filesystem::path& path, const cv::Mat& image) {
   if (image.empty()) {
-    return Error{fmt::format("cannot write image '{}': the image is empty", path.string())};
+    return Error::io(fmt::format("cannot write image '{}': the image is empty", path.string()));
   }
   const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
   std::error_code ec;
   if (!std::filesystem::is_directory(folder, ec)) {
-    return Error{fmt::format("cannot write image '{}': folder '{}' does not exist", path.string(),
-                             folder.string())};
+    return Error::io(fmt::format("cannot write image '{}': folder '{}' does not exist",
+                                 path.string(), folder.string()));
   }
   // Encode in memory so that a missing extension can mean PNG, and so that
   // write failures are ours to report with the path.
@@ -181,23 +181,25 @@ Status writeImage(const std::filesystem::path& path, const cv::Mat& image) {
   std::vector<uchar> bytes;
   try {
     if (!cv::imencode(extension, image, bytes)) {
-      return Error{fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}",
-                               path.string(), describeType(image.type()), extension)};
+      return Error::io(fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}",
+                                   path.string(), describeType(image.type()), extension));
     }
   } catch (const cv::Exception& e) {
-    return Error{fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}: {}",
-                             path.string(), describeType(image.type()), extension, e.what())};
+    return Error::io(
+        fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}: {}",
+                    path.string(), describeType(image.type()), extension, e.what()));
   }
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
-    return Error{
-        fmt::format("cannot open image '{}' for writing: {}", path.string(), std::strerror(errno))};
+    return Error::io(
+        fmt::format("cannot open image '{}' for writing: {}", path.string(), std::strerror(errno)));
   }
   out.write(reinterpret_cast<const char*>(bytes.data()),
             static_cast<std::streamsize>(bytes.size()));
   out.close();
   if (!out) {
-    return Error{fmt::format("writing image '{}' failed: {}", path.string(), std::strerror(errno))};
+    return Error::io(
+        fmt::format("writing image '{}' failed: {}", path.string(), std::strerror(errno)));
   }
   return Ok{};
 }

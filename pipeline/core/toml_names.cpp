@@ -6,8 +6,9 @@ namespace lenslet {
 
 Result<toml::table> parseTomlDocument(std::string_view text, const std::string& source_name) {
   auto syntaxError = [&](const toml::parse_error& e) {
-    return Error{fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, e.source().begin.line,
-                             e.source().begin.column, e.description())};
+    return Error::configuration(fmt::format("{}:{}:{}: TOML syntax error: {}", source_name,
+                                            e.source().begin.line, e.source().begin.column,
+                                            e.description()));
   };
 #if TOML_EXCEPTIONS
   try {

@@ -105,8 +105,8 @@ Status writePlyMesh(const std::filesystem::path& path, std::span<const float> xy
   const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
   std::error_code ec;
   if (!std::filesystem::is_directory(folder, ec)) {
-    return Error{fmt::format("cannot write PLY mesh '{}': folder '{}' does not exist",
-                             path.string(), folder.string())};
+    return Error::io(fmt::format("cannot write PLY mesh '{}': folder '{}' does not exist",
+                                 path.string(), folder.string()));
   }
 
   std::string data = header(used, face_count);
@@ -131,14 +131,14 @@ Status writePlyMesh(const std::filesystem::path& path, std::span<const float> xy
 
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
-    return Error{fmt::format("cannot open PLY mesh '{}' for writing: {}", path.string(),
-                             std::strerror(errno))};
+    return Error::io(fmt::format("cannot open PLY mesh '{}' for writing: {}", path.string(),
+                                 std::strerror(errno)));
   }
   out.write(data.data(), static_cast<std::streamsize>(data.size()));
   out.close();
   if (!out) {
-    return Error{
-        fmt::format("writing PLY mesh '{}' failed: {}", path.string(), std::strerror(errno))};
+    return Error::io(
+        fmt::format("writing PLY mesh '{}' failed: {}", path.string(), std::strerror(errno)));
   }
   return Ok{};
 }
@@ -146,19 +146,20 @@ Status writePlyMesh(const std::filesystem::path& path, std::span<const float> xy
 Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{fmt::format("cannot open PLY mesh '{}': {}", path.string(), std::strerror(errno))};
+    return Error::io(
+        fmt::format("cannot open PLY mesh '{}': {}", path.string(), std::strerror(errno)));
   }
   std::ostringstream contents;
   contents << in.rdbuf();
   const std::string data = std::move(contents).str();
   if (in.bad()) {
-    return Error{fmt::format("cannot read PLY mesh '{}'", path.string())};
+    return Error::io(fmt::format("cannot read PLY mesh '{}'", path.string()));
   }
 
   constexpr std::string_view kEnd = "end_header\n";
   const size_t end = data.find(kEnd);
   if (end == std::string::npos) {
-    return Error{fmt::format("PLY mesh '{}' has no 'end_header' line", path.string())};
+    return Error::io(fmt::format("PLY mesh '{}' has no 'end_header' line", path.string()));
   }
   const size_t body = end + kEnd.size();
 
@@ -190,9 +191,9 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
   const long long faces = count(9, "element face ");
   if (vertices < 0 || faces < 0 || static_cast<size_t>(vertices) > kMaxCount ||
       static_cast<size_t>(faces) > kMaxCount) {
-    return Error{
+    return Error::io(
         fmt::format("PLY mesh '{}': header lacks valid 'element vertex N' / 'element face M' lines",
-                    path.string())};
+                    path.string()));
   }
   std::vector<std::string> expected;
   {
@@ -204,19 +205,19 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
     }
   }
   if (lines != expected) {
-    return Error{fmt::format(
+    return Error::io(fmt::format(
         "PLY mesh '{}': header is not the binary_little_endian x y z / red green blue / "
         "vertex_indices layout that writePlyMesh writes",
-        path.string())};
+        path.string()));
   }
 
   const size_t n = static_cast<size_t>(vertices), m = static_cast<size_t>(faces);
   const size_t expected_bytes = n * kVertexBytes + m * kFaceBytes;
   if (data.size() - body != expected_bytes) {
-    return Error{
+    return Error::io(
         fmt::format("PLY mesh '{}': body has {} bytes, expected {} for {} vertices and "
                     "{} faces",
-                    path.string(), data.size() - body, expected_bytes, n, m)};
+                    path.string(), data.size() - body, expected_bytes, n, m));
   }
 
   PlyMesh mesh;
@@ -234,17 +235,17 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
   }
   for (size_t f = 0; f < m; ++f) {
     if (static_cast<uint8_t>(*p) != 3) {
-      return Error{fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3", path.string(),
-                               f, static_cast<int>(static_cast<uint8_t>(*p)))};
+      return Error::io(fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3",
+                                   path.string(), f, static_cast<int>(static_cast<uint8_t>(*p))));
     }
     ++p;
     for (int c = 0; c < 3; ++c, p += sizeof(int32_t)) {
       const int32_t index = readLittleEndian<int32_t>(p);
       if (index < 0 || static_cast<size_t>(index) >= n) {
-        return Error{
+        return Error::io(
             fmt::format("PLY mesh '{}': face {} has vertex index {}, but there are {} "
                         "vertices",
-                        path.string(), f, index, n)};
+                        path.string(), f, index, n));
       }
       mesh.triangles.push_back(static_cast<uint32_t>(index));
     }

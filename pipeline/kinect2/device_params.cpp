@@ -24,8 +24,8 @@ constexpr std::size_t kTableValues = std::size_t{kDepthWidth} * kDepthHeight;
 constexpr std::size_t kP0TableOffsets[3] = {34, 434214, 868394};
 
 Error sizeError(const char* response, std::size_t expected, std::size_t got, bool at_least) {
-  return Error{fmt::format("Kinect v2 {} response: expected {}{} bytes, got {}", response,
-                           at_least ? "at least " : "", expected, got)};
+  return Error::device(fmt::format("Kinect v2 {} response: expected {}{} bytes, got {}", response,
+                                   at_least ? "at least " : "", expected, got));
 }
 
 }  // namespace

@@ -1,6 +1,9 @@
 #include "pipeline/render/embree_isa.h"
 
 #include <array>
+#include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace lenslet {
@@ -65,6 +68,19 @@ std::vector<EmbreeIsa> embreeIsasOfThisCpu() {
     }
   }
   return out;
+}
+
+EmbreeIsa resolveAutoEmbreeIsa() {
+  const char* pinned = std::getenv("LENSLET_EMBREE_ISA");
+  if (pinned == nullptr || *pinned == '\0') {
+    return EmbreeIsa::Auto;
+  }
+  const std::optional<EmbreeIsa> isa = embreeIsaFromName(pinned);
+  if (!isa) {
+    throw std::runtime_error(std::string("LENSLET_EMBREE_ISA=") + pinned +
+                             ": not one of auto, sse4.2, avx, avx2, avx512");
+  }
+  return *isa;
 }
 
 }  // namespace lenslet

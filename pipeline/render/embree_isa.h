@@ -24,4 +24,11 @@ bool cpuOffersEmbreeIsa(EmbreeIsa isa);
 // The pinned families this CPU offers, from the oldest to the newest.
 std::vector<EmbreeIsa> embreeIsasOfThisCpu();
 
+// What Auto stands for in this process: the family named by the environment
+// variable LENSLET_EMBREE_ISA when it is set (how the test suite runs every
+// family, and a diagnostic for a unit in the field; Debian's Embree reads
+// no .embree3 file), else Auto, which leaves the choice to Embree. An
+// unknown name throws std::runtime_error naming the variable.
+EmbreeIsa resolveAutoEmbreeIsa();
+
 }  // namespace lenslet

@@ -25,6 +25,7 @@ struct RayScene::Impl {
   size_t grid_triangles = 0;
   std::vector<RTCGeometry> static_geometries;
   int packet_width = 1;  // the widest packet the device traces natively
+  EmbreeIsa isa = EmbreeIsa::Auto;
   mutable std::mutex error_mutex;
   std::string last_error;
 };
@@ -67,8 +68,10 @@ void skipDroppedTriangles(const RTCFilterFunctionNArguments* args) {
 
 }  // namespace
 
-RayScene::RayScene(int threads, BuildQuality quality, EmbreeIsa isa)
+RayScene::RayScene(int threads, BuildQuality quality, EmbreeIsa requested)
     : impl_(std::make_unique<Impl>()) {
+  const EmbreeIsa isa = requested == EmbreeIsa::Auto ? resolveAutoEmbreeIsa() : requested;
+  impl_->isa = isa;
   if (!cpuOffersEmbreeIsa(isa)) {
     std::string offered;
     for (EmbreeIsa o : embreeIsasOfThisCpu()) {
@@ -344,6 +347,10 @@ void RayScene::intersect(const RayPacket16& rays, HitPacket16& hits) const {
 
 int RayScene::nativePacketWidth() const {
   return impl_->packet_width;
+}
+
+EmbreeIsa RayScene::isa() const {
+  return impl_->isa;
 }
 
 float RayScene::intersect1(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,

@@ -59,7 +59,8 @@ class RayScene {
  public:
   // threads: the Embree device's thread count ("threads=N"), matched to the
   // render pool so that the two never oversubscribe the cores. isa pins
-  // Embree's kernel family ("isa=..."); Auto leaves the choice to Embree.
+  // Embree's kernel family ("isa=..."); Auto leaves the choice to Embree,
+  // unless LENSLET_EMBREE_ISA pins it (resolveAutoEmbreeIsa).
   // Throws std::runtime_error when the CPU lacks the family asked for or the
   // device cannot be created.
   explicit RayScene(int threads, BuildQuality quality = BuildQuality::Refit,
@@ -95,6 +96,8 @@ class RayScene {
   void intersect(const RayPacket16& rays, HitPacket16& hits) const;
   // The packet width intersect() hands to Embree: 16, 8, 4 or 1.
   int nativePacketWidth() const;
+  // The family the device was made for (Auto: Embree's own choice).
+  EmbreeIsa isa() const;
   // Single ray; returns the hit distance or +inf.
   float intersect1(float ox, float oy, float oz, float dx, float dy, float dz, float tnear,
                    float tfar, uint32_t* prim = nullptr) const;

@@ -45,8 +45,8 @@ Result<std::unique_ptr<FrameGenerator>> createFrameGenerator(std::string_view na
       for (const auto& entry : r.factories) {
         known += (known.empty() ? "" : ", ") + entry.first;
       }
-      return Error{"unknown frame generator '" + std::string(name) +
-                   "'; registered: " + (known.empty() ? "none" : known)};
+      return Error::configuration("unknown frame generator '" + std::string(name) +
+                                  "'; registered: " + (known.empty() ? "none" : known));
     }
     factory = it->second;
   }

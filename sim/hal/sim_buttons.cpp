@@ -83,7 +83,7 @@ Result<std::vector<ButtonScriptEvent>> parseButtonScript(std::string_view text,
       continue;
     }
     const auto fail = [&](const std::string& message) {
-      return Error{source + ":" + std::to_string(line_no) + ": " + message};
+      return Error::configuration(source + ":" + std::to_string(line_no) + ": " + message);
     };
     if (t.size() != 3) {
       return fail("expected '<milliseconds> press|release <button>', found " + inQuotes(line));
@@ -129,7 +129,7 @@ Result<std::vector<ButtonScriptEvent>> parseButtonScript(std::string_view text,
 Result<std::vector<ButtonScriptEvent>> loadButtonScript(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{path.string() + ": cannot open the button script"};
+    return Error::configuration(path.string() + ": cannot open the button script");
   }
   std::ostringstream text;
   text << in.rdbuf();
@@ -294,8 +294,9 @@ Result<std::unique_ptr<hal::ButtonInput>> SimButtons::create(const hal::BackendC
         for (const std::string& b : options.buttons) {
           known += (known.empty() ? "" : ", ") + b;
         }
-        return Error{script_source + ":" + std::to_string(e.line) + ": unknown button '" +
-                     e.button + "'; " + reader.dotted("buttons") + " lists " + known};
+        return Error::configuration(script_source + ":" + std::to_string(e.line) +
+                                    ": unknown button '" + e.button + "'; " +
+                                    reader.dotted("buttons") + " lists " + known);
       }
     }
   }

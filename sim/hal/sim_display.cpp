@@ -102,8 +102,9 @@ Result<std::unique_ptr<hal::Display>> SimDisplay::create(const hal::BackendConte
     std::error_code ec;
     std::filesystem::create_directories(options.dump_dir, ec);
     if (ec) {
-      return Error{reader.source() + ": " + reader.dotted("dump_dir") + ": cannot create " +
-                   options.dump_dir.string() + ": " + ec.message()};
+      return Error::configuration(reader.source() + ": " + reader.dotted("dump_dir") +
+                                  ": cannot create " + options.dump_dir.string() + ": " +
+                                  ec.message());
     }
   }
   return std::unique_ptr<hal::Display>(std::make_unique<SimDisplay>(ctx.clock, std::move(options)));
@@ -163,8 +164,8 @@ bool SimDisplay::commitShouldFail(int64_t now_ns) {
 Status SimDisplay::commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) {
   const int64_t now = clock_.nowNs();
   if (commitShouldFail(now)) {
-    return Error{"sim display: atomic commit of frame " + std::to_string(sequence) +
-                 " failed (injected fault)"};
+    return Error::device("sim display: atomic commit of frame " + std::to_string(sequence) +
+                         " failed (injected fault)");
   }
   panel_bgr.copyTo(committed_);
   committed_sequence_ = sequence;

@@ -676,8 +676,8 @@ std::vector<hal::kinect2::UsbDeviceInfo> SimulatedKinect2::enumerate() {
 Result<std::unique_ptr<hal::kinect2::UsbDevice>> SimulatedKinect2::open(const std::string& serial) {
   std::lock_guard lock(state_->mutex);
   if (!state_->present || (!serial.empty() && serial != state_->content.serial)) {
-    return Error{"no Kinect v2" + (serial.empty() ? std::string() : " with serial " + serial) +
-                 " attached"};
+    return Error::device("no Kinect v2" +
+                         (serial.empty() ? std::string() : " with serial " + serial) + " attached");
   }
   State& s = *state_;
   ++s.opens;

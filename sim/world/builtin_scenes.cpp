@@ -157,7 +157,8 @@ Result<SceneDescription> builtinScene(std::string_view name) {
       known += known.empty() ? "" : ", ";
       known += b.name;
     }
-    return Error{"unknown built-in scene '" + std::string(name) + "' (known: " + known + ")"};
+    return Error::configuration("unknown built-in scene '" + std::string(name) +
+                                "' (known: " + known + ")");
   }
   return parseScene(text, "builtin:" + std::string(name), {});
 }

@@ -67,18 +67,20 @@ uint8_t colorByte(double value, bool unit_range) {
 // least one triangle.
 Status validate(const MeshData& mesh, const std::string& source) {
   if (mesh.triangles.empty()) {
-    return Error{fmt::format("{}: mesh has no faces", source)};
+    return Error::configuration(fmt::format("{}: mesh has no faces", source));
   }
   const size_t n = mesh.vertexCount();
   for (size_t k = 0; k < mesh.triangles.size(); ++k) {
     if (mesh.triangles[k] >= n) {
-      return Error{fmt::format("{}: face {} uses vertex {}, but there are only {} vertices", source,
-                               k / 3, mesh.triangles[k], n)};
+      return Error::configuration(
+          fmt::format("{}: face {} uses vertex {}, but there are only {} vertices", source, k / 3,
+                      mesh.triangles[k], n));
     }
   }
   for (size_t k = 0; k < mesh.xyz.size(); ++k) {
     if (!std::isfinite(mesh.xyz[k])) {
-      return Error{fmt::format("{}: vertex {} has a non-finite coordinate", source, k / 3)};
+      return Error::configuration(
+          fmt::format("{}: vertex {} has a non-finite coordinate", source, k / 3));
     }
   }
   return Ok{};
@@ -253,7 +255,8 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
 
   auto first = nextLine();
   if (!first || *first != "ply") {
-    return Error{fmt::format("{}:1: not a PLY file (the first line must be 'ply')", source)};
+    return Error::configuration(
+        fmt::format("{}:1: not a PLY file (the first line must be 'ply')", source));
   }
   bool ascii = false;
   bool have_format = false;
@@ -270,16 +273,17 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
     }
     if (words[0] == "format") {
       if (words.size() != 3) {
-        return Error{fmt::format("{}:{}: malformed format line", source, line_number)};
+        return Error::configuration(
+            fmt::format("{}:{}: malformed format line", source, line_number));
       }
       if (words[1] == "ascii") {
         ascii = true;
       } else if (words[1] == "binary_little_endian") {
         ascii = false;
       } else {
-        return Error{fmt::format(
+        return Error::configuration(fmt::format(
             "{}:{}: PLY format '{}' is not supported (use ascii or binary_little_endian)", source,
-            line_number, words[1])};
+            line_number, words[1]));
       }
       have_format = true;
       continue;
@@ -287,21 +291,24 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
     if (words[0] == "element") {
       const auto count = words.size() == 3 ? toInteger(words[2]) : std::nullopt;
       if (!count || *count < 0) {
-        return Error{fmt::format("{}:{}: malformed element line", source, line_number)};
+        return Error::configuration(
+            fmt::format("{}:{}: malformed element line", source, line_number));
       }
       elements.push_back(PlyElement{std::string(words[1]), static_cast<size_t>(*count), {}});
       continue;
     }
     if (words[0] == "property") {
       if (elements.empty()) {
-        return Error{fmt::format("{}:{}: property before any element", source, line_number)};
+        return Error::configuration(
+            fmt::format("{}:{}: property before any element", source, line_number));
       }
       PlyProperty prop;
       if (words.size() == 5 && words[1] == "list") {
         const auto count_type = plyType(words[2]);
         const auto item_type = plyType(words[3]);
         if (!count_type || !item_type || isFloatType(*count_type)) {
-          return Error{fmt::format("{}:{}: bad list property types", source, line_number)};
+          return Error::configuration(
+              fmt::format("{}:{}: bad list property types", source, line_number));
         }
         prop.is_list = true;
         prop.count_type = *count_type;
@@ -310,24 +317,26 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
       } else if (words.size() == 3) {
         const auto type = plyType(words[1]);
         if (!type) {
-          return Error{
-              fmt::format("{}:{}: unknown property type '{}'", source, line_number, words[1])};
+          return Error::configuration(
+              fmt::format("{}:{}: unknown property type '{}'", source, line_number, words[1]));
         }
         prop.type = *type;
         prop.name = std::string(words[2]);
       } else {
-        return Error{fmt::format("{}:{}: malformed property line", source, line_number)};
+        return Error::configuration(
+            fmt::format("{}:{}: malformed property line", source, line_number));
       }
       elements.back().properties.push_back(prop);
       continue;
     }
-    return Error{fmt::format("{}:{}: unexpected header line '{}'", source, line_number, *line)};
+    return Error::configuration(
+        fmt::format("{}:{}: unexpected header line '{}'", source, line_number, *line));
   }
   if (!ended) {
-    return Error{fmt::format("{}: PLY header has no end_header", source)};
+    return Error::configuration(fmt::format("{}: PLY header has no end_header", source));
   }
   if (!have_format) {
-    return Error{fmt::format("{}: PLY header has no format line", source)};
+    return Error::configuration(fmt::format("{}: PLY header has no format line", source));
   }
 
   MeshData mesh;
@@ -339,14 +348,15 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
     int ix = -1, iy = -1, iz = -1, iu = -1, iv = -1, ir = -1, ig = -1, ib = -1, iface = -1;
     if (is_vertex) {
       if (have_vertices) {
-        return Error{fmt::format("{}: more than one vertex element", source)};
+        return Error::configuration(fmt::format("{}: more than one vertex element", source));
       }
       have_vertices = true;
       ix = findProperty(e, {"x"});
       iy = findProperty(e, {"y"});
       iz = findProperty(e, {"z"});
       if (ix < 0 || iy < 0 || iz < 0) {
-        return Error{fmt::format("{}: element vertex needs properties x, y and z", source)};
+        return Error::configuration(
+            fmt::format("{}: element vertex needs properties x, y and z", source));
       }
       iu = findProperty(e, {"u", "s", "texture_u", "texture_s"});
       iv = findProperty(e, {"v", "t", "texture_v", "texture_t"});
@@ -369,7 +379,7 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
     }
     if (is_face) {
       if (have_faces) {
-        return Error{fmt::format("{}: more than one face element", source)};
+        return Error::configuration(fmt::format("{}: more than one face element", source));
       }
       have_faces = true;
       for (size_t k = 0; k < e.properties.size(); ++k) {
@@ -379,10 +389,12 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
         }
       }
       if (iface < 0) {
-        return Error{fmt::format("{}: element face needs a list property vertex_indices", source)};
+        return Error::configuration(
+            fmt::format("{}: element face needs a list property vertex_indices", source));
       }
       if (isFloatType(e.properties[static_cast<size_t>(iface)].type)) {
-        return Error{fmt::format("{}: face vertex indices must be integers", source)};
+        return Error::configuration(
+            fmt::format("{}: face vertex indices must be integers", source));
       }
     }
 
@@ -394,16 +406,17 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
         if (!p.is_list) {
           const auto value = body.read(p.type);
           if (!value) {
-            return Error{fmt::format("{}: {} {}: property '{}' is missing or not a finite number",
-                                     source, e.name, item, p.name)};
+            return Error::configuration(
+                fmt::format("{}: {} {}: property '{}' is missing or not a finite number", source,
+                            e.name, item, p.name));
           }
           values[k] = *value;
           continue;
         }
         const auto count = body.read(p.count_type);
         if (!count || *count < 0 || *count != std::floor(*count)) {
-          return Error{
-              fmt::format("{}: {} {}: bad list length of '{}'", source, e.name, item, p.name)};
+          return Error::configuration(
+              fmt::format("{}: {} {}: bad list length of '{}'", source, e.name, item, p.name));
         }
         const bool keep = is_face && static_cast<int>(k) == iface;
         if (keep) {
@@ -412,13 +425,14 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
         for (int64_t c = 0; c < static_cast<int64_t>(*count); ++c) {
           const auto value = body.read(p.type);
           if (!value) {
-            return Error{
-                fmt::format("{}: {} {}: list '{}' is truncated", source, e.name, item, p.name)};
+            return Error::configuration(
+                fmt::format("{}: {} {}: list '{}' is truncated", source, e.name, item, p.name));
           }
           if (keep) {
             if (*value < 0 || *value != std::floor(*value) ||
                 *value > static_cast<double>(std::numeric_limits<uint32_t>::max())) {
-              return Error{fmt::format("{}: face {}: bad vertex index {}", source, item, *value)};
+              return Error::configuration(
+                  fmt::format("{}: face {}: bad vertex index {}", source, item, *value));
             }
             corners.push_back(static_cast<int64_t>(*value));
           }
@@ -440,8 +454,8 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
         }
       } else if (is_face) {
         if (corners.size() < 3) {
-          return Error{fmt::format("{}: face {} has {} vertices (at least 3 needed)", source, item,
-                                   corners.size())};
+          return Error::configuration(fmt::format("{}: face {} has {} vertices (at least 3 needed)",
+                                                  source, item, corners.size()));
         }
         for (size_t c = 1; c + 1 < corners.size(); ++c) {
           mesh.triangles.push_back(static_cast<uint32_t>(corners[0]));
@@ -452,7 +466,7 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
     }
   }
   if (!have_vertices) {
-    return Error{fmt::format("{}: PLY file has no vertex element", source)};
+    return Error::configuration(fmt::format("{}: PLY file has no vertex element", source));
   }
   if (Status s = validate(mesh, source); !s) {
     return s.error();
@@ -493,14 +507,14 @@ Result<MeshData> parseObj(std::string_view text, const std::string& source) {
       for (size_t k = 1; k < words.size(); ++k) {
         const auto value = toDouble(words[k]);
         if (!value) {
-          return Error{
-              fmt::format("{}:{}: '{}' is not a finite number", source, line_number, words[k])};
+          return Error::configuration(
+              fmt::format("{}:{}: '{}' is not a finite number", source, line_number, words[k]));
         }
         out.push_back(*value);
       }
       if (out.size() < count) {
-        return Error{fmt::format("{}:{}: '{}' needs at least {} numbers", source, line_number,
-                                 words[0], count)};
+        return Error::configuration(fmt::format("{}:{}: '{}' needs at least {} numbers", source,
+                                                line_number, words[0], count));
       }
       return Ok{};
     };
@@ -528,7 +542,8 @@ Result<MeshData> parseObj(std::string_view text, const std::string& source) {
       texcoords.push_back(static_cast<float>(1.0 - (numbers.size() > 1 ? numbers[1] : 0.0)));
     } else if (words[0] == "f") {
       if (words.size() < 4) {
-        return Error{fmt::format("{}:{}: a face needs at least 3 vertices", source, line_number)};
+        return Error::configuration(
+            fmt::format("{}:{}: a face needs at least 3 vertices", source, line_number));
       }
       face.clear();
       for (size_t k = 1; k < words.size(); ++k) {
@@ -538,13 +553,15 @@ Result<MeshData> parseObj(std::string_view text, const std::string& source) {
                            const char* what) -> Result<int64_t> {
           const auto index = toInteger(word);
           if (!index || *index == 0) {
-            return Error{fmt::format("{}:{}: bad {} index '{}'", source, line_number, what, word)};
+            return Error::configuration(
+                fmt::format("{}:{}: bad {} index '{}'", source, line_number, what, word));
           }
           const int64_t n = static_cast<int64_t>(count);
           const int64_t resolved = *index > 0 ? *index - 1 : n + *index;
           if (resolved < 0 || resolved >= n) {
-            return Error{fmt::format("{}:{}: {} index {} is out of range (there are {} so far)",
-                                     source, line_number, what, *index, n)};
+            return Error::configuration(
+                fmt::format("{}:{}: {} index {} is out of range (there are {} so far)", source,
+                            line_number, what, *index, n));
           }
           return resolved;
         };
@@ -605,24 +622,25 @@ Result<MeshData> parseObj(std::string_view text, const std::string& source) {
 Result<MeshData> loadMeshFile(const std::filesystem::path& path) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    return Error{fmt::format("mesh file '{}' does not exist or is not a file", path.string())};
+    return Error::configuration(
+        fmt::format("mesh file '{}' does not exist or is not a file", path.string()));
   }
   std::string extension = path.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (extension != ".ply" && extension != ".obj") {
-    return Error{fmt::format("mesh file '{}': unknown extension '{}' (use .ply or .obj)",
-                             path.string(), extension)};
+    return Error::configuration(fmt::format(
+        "mesh file '{}': unknown extension '{}' (use .ply or .obj)", path.string(), extension));
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{
-        fmt::format("cannot open mesh file '{}': {}", path.string(), std::strerror(errno))};
+    return Error::configuration(
+        fmt::format("cannot open mesh file '{}': {}", path.string(), std::strerror(errno)));
   }
   std::ostringstream bytes;
   bytes << in.rdbuf();
   if (in.bad()) {
-    return Error{fmt::format("cannot read mesh file '{}'", path.string())};
+    return Error::configuration(fmt::format("cannot read mesh file '{}'", path.string()));
   }
   const std::string data = bytes.str();
   return extension == ".ply" ? parsePly(data, path.string()) : parseObj(data, path.string());

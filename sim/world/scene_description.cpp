@@ -107,8 +107,8 @@ class Checker {
   const std::string& source() const { return source_; }
 
   Error at(const toml::node& node, std::string_view key, std::string_view problem) const {
-    return Error{
-        fmt::format("{}:{}: key '{}' {}", source_, node.source().begin.line, key, problem)};
+    return Error::configuration(
+        fmt::format("{}:{}: key '{}' {}", source_, node.source().begin.line, key, problem));
   }
 
   Status onlyKeys(const toml::table& table, std::string_view prefix,
@@ -120,8 +120,9 @@ class Checker {
           list += list.empty() ? "" : ", ";
           list += a;
         }
-        return Error{fmt::format("{}:{}: unknown key '{}' (allowed here: {})", source_,
-                                 key.source().begin.line, joinKey(prefix, key.str()), list)};
+        return Error::configuration(fmt::format("{}:{}: unknown key '{}' (allowed here: {})",
+                                                source_, key.source().begin.line,
+                                                joinKey(prefix, key.str()), list));
       }
     }
     return Ok{};
@@ -132,8 +133,8 @@ class Checker {
     if (const toml::node* node = table.get(key)) {
       return node;
     }
-    return Error{fmt::format("{}:{}: missing required key '{}'", source_, table.source().begin.line,
-                             joinKey(prefix, key))};
+    return Error::configuration(fmt::format("{}:{}: missing required key '{}'", source_,
+                                            table.source().begin.line, joinKey(prefix, key)));
   }
 
   Result<const toml::table*> table(const toml::node& node, std::string_view key) const {
@@ -605,9 +606,10 @@ Status parseShape(const Checker& c, const toml::table& t, const std::string& pre
     const toml::node* image = t.get("height_image");
     const toml::node* waves = t.get("waves");
     if ((image == nullptr) == (waves == nullptr)) {
-      return Error{fmt::format("{}:{}: object '{}' needs exactly one of '{}' and '{}'", c.source(),
-                               t.source().begin.line, prefix, joinKey(prefix, "height_image"),
-                               joinKey(prefix, "waves"))};
+      return Error::configuration(
+          fmt::format("{}:{}: object '{}' needs exactly one of '{}' and '{}'", c.source(),
+                      t.source().begin.line, prefix, joinKey(prefix, "height_image"),
+                      joinKey(prefix, "waves")));
     }
     if (image != nullptr) {
       const std::string key = joinKey(prefix, "height_image");
@@ -761,8 +763,8 @@ Result<SceneDescription> parseScene(std::string_view text, const std::string& so
 
   const toml::node* objects = root.get("object");
   if (objects == nullptr) {
-    return Error{
-        fmt::format("{}: the scene has no objects (add at least one [[object]])", source_name)};
+    return Error::configuration(
+        fmt::format("{}: the scene has no objects (add at least one [[object]])", source_name));
   }
   const toml::array* list = objects->as_array();
   if (list == nullptr || !list->is_array_of_tables() || list->empty()) {
@@ -774,10 +776,10 @@ Result<SceneDescription> parseScene(std::string_view text, const std::string& so
     ObjectDesc object;
     LENSLET_SIM_ASSIGN(object, parseObject(c, *list->get(k), k));
     if (scene.find(object.name) >= 0) {
-      return Error{
+      return Error::configuration(
           fmt::format("{}:{}: key 'object[{}].name': \"{}\" is already used by another "
                       "object",
-                      source_name, object.source_line, k, object.name)};
+                      source_name, object.source_line, k, object.name));
     }
     scene.objects.push_back(std::move(object));
   }
@@ -819,17 +821,18 @@ Result<SceneDescription> parseScene(std::string_view text, const std::string& so
 Result<SceneDescription> loadSceneFile(const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) {
-    return Error{fmt::format("scene file '{}' does not exist or is not a file", path.string())};
+    return Error::configuration(
+        fmt::format("scene file '{}' does not exist or is not a file", path.string()));
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{
-        fmt::format("cannot open scene file '{}': {}", path.string(), std::strerror(errno))};
+    return Error::configuration(
+        fmt::format("cannot open scene file '{}': {}", path.string(), std::strerror(errno)));
   }
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) {
-    return Error{fmt::format("cannot read scene file '{}'", path.string())};
+    return Error::configuration(fmt::format("cannot read scene file '{}'", path.string()));
   }
   return parseScene(text.str(), path.string(), path.parent_path());
 }

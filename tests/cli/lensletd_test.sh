@@ -108,6 +108,59 @@ check "an unknown backend is a configuration error, 78 (got $code)" [ "$code" -e
 code=$?
 check "bad usage exits 2 (got $code)" [ "$code" -eq 2 ]
 
+# A mistake in a file that the configuration names is a configuration error
+# too: exit 78 at once (systemd does not restart it), the log naming the file
+# and the kind, and no device retries.
+expect_config_error() {  # expect_config_error <what> <log> <pattern> <lensletd args...>
+  what=$1
+  log=$2
+  pattern=$3
+  shift 3
+  "$LENSLETD" "$@" > "$log" 2>&1
+  code=$?
+  check "$what exits 78 (got $code)" [ "$code" -eq 78 ]
+  check "... the log names it: $pattern" sh -c "grep -q '$pattern' '$log'"
+  check "... as a configuration error, not retried" \
+    sh -c "grep -q '(configuration error)' '$log' && ! grep -q 'retrying' '$log'"
+}
+printf 'name = "typo"\n[[object]]\ntype = "sphere"\nradius_mm = "big"\n' > "$TMP/typo-scene.toml"
+expect_config_error "a typo in a scene file" "$TMP/scene.log" 'typo-scene.toml:4' \
+  --sim --config "$TMP/unit.toml" --scene "$TMP/typo-scene.toml" --frames 1
+printf '100 press preset1\n200 prss preset1\n' > "$TMP/typo-buttons.txt"
+expect_config_error "a typo in a button script" "$TMP/buttons.log" 'typo-buttons.txt:2' \
+  --sim --config "$TMP/unit.toml" --buttons "$TMP/typo-buttons.txt" --frames 1
+printf '[depth]\nwidth = 640\nheigth = 480\n' > "$TMP/typo-camera.toml"
+cat > "$TMP/v4l2.toml" <<TOML
+[camera]
+backend = "v4l2"
+[camera.v4l2]
+depth_device = "$TMP/no-video0"
+color_device = "$TMP/no-video1"
+camera_file = "typo-camera.toml"
+[display]
+backend = "sim"
+[buttons]
+backend = "none"
+TOML
+expect_config_error "a typo in the V4L2 camera_file" "$TMP/v4l2.log" 'typo-camera.toml:3' \
+  --config "$TMP/v4l2.toml"
+cp "$TMP/typo-camera.toml" "$TMP/typo-kinect.toml"
+cat > "$TMP/simcam.toml" <<TOML
+[camera.sim]
+generator = "kinect2"
+[camera.sim.kinect2]
+camera_file = "typo-kinect.toml"
+TOML
+expect_config_error "a typo in the simulated Kinect v2's camera_file" "$TMP/simcam.log" \
+  'typo-kinect.toml:3' --sim --config "$TMP/simcam.toml" --frames 1
+: > "$TMP/a-file"
+cat > "$TMP/dump.toml" <<TOML
+[display.sim]
+dump_dir = "$TMP/a-file/frames"
+TOML
+expect_config_error "a dump_dir that cannot be created" "$TMP/dumpdir.log" 'dump_dir' \
+  --sim --config "$TMP/dump.toml" --frames 1
+
 # --- SIGTERM while rendering -----------------------------------------------------
 "$LENSLETD" --sim --config "$TMP/unit.toml" > "$TMP/term.log" 2>&1 &
 PID=$!

@@ -86,7 +86,7 @@ FakeDrmDevice::~FakeDrmDevice() {
 
 Error FakeDrmDevice::fail(const std::string& call, const char* what) const {
   record_->calls.push_back(call + " failed");
-  return Error{path_ + ": " + call + ": " + what};
+  return Error::device(path_ + ": " + call + ": " + what);
 }
 
 FakeConnector* FakeDrmDevice::byName(const std::string& name) {
@@ -294,7 +294,7 @@ Status FakeDrmDevice::destroyBlob(uint32_t blob_id) {
 Status FakeDrmDevice::startFlip(uint32_t fb_id, uint64_t user_data) {
   auto fb = fbs_.find(fb_id);
   if (fb == fbs_.end()) {
-    return Error{path_ + ": flip: no framebuffer " + std::to_string(fb_id)};
+    return Error::device(path_ + ": flip: no framebuffer " + std::to_string(fb_id));
   }
   Buffer& buffer = buffers_.at(fb->second);
   record_->flips.push_back(FlipCall{fb_id, user_data, buffer.dumb.width, buffer.dumb.height,
@@ -410,7 +410,7 @@ hal::kms::DrmCards FakeDrmCards::cards() {
   cards.open = [this](const std::string& path) -> Result<std::unique_ptr<hal::kms::DrmDevice>> {
     auto it = specs_.find(path);
     if (it == specs_.end()) {
-      return Error{path + ": cannot open: No such file or directory"};
+      return Error::device(path + ": cannot open: No such file or directory");
     }
     opened.push_back(path);
     return std::unique_ptr<hal::kms::DrmDevice>(

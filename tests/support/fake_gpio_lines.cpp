@@ -62,7 +62,7 @@ class FakeLine final : public GpioLine {
   }
   Status readEvents(std::vector<LineEvent>& out) override {
     if (line_->broken) {
-      return Error{line_->where + ": " + *line_->broken};
+      return Error::device(line_->where + ": " + *line_->broken);
     }
     out.insert(out.end(), line_->fifo.begin(), line_->fifo.end());
     line_->fifo.clear();
@@ -71,7 +71,7 @@ class FakeLine final : public GpioLine {
   }
   Result<bool> value() override {
     if (line_->broken) {
-      return Error{line_->where + ": " + *line_->broken};
+      return Error::device(line_->where + ": " + *line_->broken);
     }
     if (line_->role == FakeGpioLines::Line::Role::Output) {
       return line_->output_active;
@@ -80,10 +80,10 @@ class FakeLine final : public GpioLine {
   }
   Status setValue(bool active) override {
     if (line_->broken) {
-      return Error{line_->where + ": " + *line_->broken};
+      return Error::device(line_->where + ": " + *line_->broken);
     }
     if (line_->role != FakeGpioLines::Line::Role::Output) {
-      return Error{line_->where + ": not an output"};
+      return Error::device(line_->where + ": not an output");
     }
     line_->output_active = active;
     line_->high = active != line_->output_active_low;
@@ -219,8 +219,8 @@ Result<FakeGpioLines::Line*> FakeGpioLines::find(const LineAddress& address, Lin
     } else if (c.name == address.chip || (!c.label.empty() && c.label == address.chip)) {
       if (address.offset >= c.lines.size()) {
         setFault(fault, LineFault::NotFound);
-        return Error{address.toString() + ": no such line (" + c.name + " has " +
-                     std::to_string(c.lines.size()) + ")"};
+        return Error::device(address.toString() + ": no such line (" + c.name + " has " +
+                             std::to_string(c.lines.size()) + ")");
       }
       *chip = &c;
       return &c.lines[address.offset];
@@ -228,9 +228,9 @@ Result<FakeGpioLines::Line*> FakeGpioLines::find(const LineAddress& address, Lin
   }
   setFault(fault, LineFault::NotFound);
   if (address.byName()) {
-    return Error{"no GPIO line named '" + address.name + "' on any chip"};
+    return Error::device("no GPIO line named '" + address.name + "' on any chip");
   }
-  return Error{address.chip + ": no such GPIO chip"};
+  return Error::device(address.chip + ": no such GPIO chip");
 }
 
 Result<std::unique_ptr<GpioLine>> FakeGpioLines::requestInput(const LineAddress& address,
@@ -247,11 +247,11 @@ Result<std::unique_ptr<GpioLine>> FakeGpioLines::requestInput(const LineAddress&
   Line& l = **found;
   if (!l.consumer.empty()) {
     setFault(fault, LineFault::Busy);
-    return Error{l.where + ": busy (used by '" + l.consumer + "')"};
+    return Error::device(l.where + ": busy (used by '" + l.consumer + "')");
   }
   if (config.bias != Bias::AsIs && !chip->supports_bias) {
     setFault(fault, LineFault::BiasUnsupported);
-    return Error{l.where + ": the chip does not support bias settings"};
+    return Error::device(l.where + ": the chip does not support bias settings");
   }
   Result<hal::UniqueFd> fd = hal::makeEventFd();
   if (!fd) {
@@ -281,7 +281,7 @@ Result<std::unique_ptr<GpioLine>> FakeGpioLines::requestOutput(const LineAddress
   Line& l = **found;
   if (!l.consumer.empty()) {
     setFault(fault, LineFault::Busy);
-    return Error{l.where + ": busy (used by '" + l.consumer + "')"};
+    return Error::device(l.where + ": busy (used by '" + l.consumer + "')");
   }
   l.consumer = consumer;
   l.role = Line::Role::Output;

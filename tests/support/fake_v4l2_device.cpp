@@ -30,7 +30,7 @@ FakeV4l2Device::FakeV4l2Device(std::string path, std::vector<FakeFormat> formats
 }
 
 Error FakeV4l2Device::failure(const char* ioctl, int err) const {
-  return Error{path_ + ": " + ioctl + ": " + std::strerror(err)};
+  return Error::device(path_ + ": " + ioctl + ": " + std::strerror(err));
 }
 
 void FakeV4l2Device::updateReadableLocked() {

@@ -6,6 +6,7 @@
 #include <initializer_list>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -265,6 +266,30 @@ central_depth_plane_mm = 43
 gap_mm = 13
 )",
               {"test.toml:4:", "lens_array.central_depth_plane_mm", "lens_array.gap_mm"});
+}
+
+TEST(UnitConfig, EmbreeIsaIsReadAndOneTheCpuLacksIsRefused) {
+  for (EmbreeIsa isa : embreeIsasOfThisCpu()) {
+    const Result<UnitConfig> r =
+        parse("[render]\nembree_isa = \"" + std::string(embreeIsaName(isa)) + "\"\n");
+    ASSERT_TRUE(r.ok()) << r.error().message;
+    EXPECT_EQ(r->render.embree_isa, isa);
+  }
+  expectError("[render]\nembree_isa = \"avx3\"\n",
+              {"test.toml:2:", "render.embree_isa", "avx3", "avx512"});
+  const std::vector<EmbreeIsa> offered = embreeIsasOfThisCpu();
+  for (EmbreeIsa isa : {EmbreeIsa::Avx512, EmbreeIsa::Avx2, EmbreeIsa::Avx, EmbreeIsa::Sse42}) {
+    if (std::find(offered.begin(), offered.end(), isa) == offered.end()) {
+      const Result<UnitConfig> r =
+          parse("[render]\nembree_isa = \"" + std::string(embreeIsaName(isa)) + "\"\n");
+      ASSERT_FALSE(r.ok());
+      EXPECT_EQ(r.error().kind, ErrorKind::Configuration);
+      for (const char* part : {"test.toml:2:", "render.embree_isa", "not offered by this CPU"}) {
+        EXPECT_NE(r.error().message.find(part), std::string::npos) << r.error().message;
+      }
+      return;
+    }
+  }
 }
 
 TEST(UnitConfig, UnknownKeyIsRefused) {

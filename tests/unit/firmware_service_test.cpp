@@ -344,7 +344,7 @@ TEST(FirmwareService, UnknownBackendTableIsAConfigurationError) {
   hal::SimulatedClock clock;
   auto devices = createDevices(*config, clock);
   ASSERT_FALSE(devices);
-  EXPECT_TRUE(isConfigurationError(devices.error()));
+  EXPECT_EQ(devices.error().kind, ErrorKind::Configuration);
   EXPECT_NE(devices.error().message.find("typo.toml: [camera.kinnect2]"), std::string::npos)
       << devices.error().message;
 }

@@ -560,7 +560,7 @@ TEST(HalKmsSettings, FactoryReadsItsTableStrictly) {
   ASSERT_TRUE(display.ok()) << display.error().message;
   EXPECT_EQ((*display)->currentMode()->name, "32x16@60");
   EXPECT_EQ(cards.record(kCard)->find("setClientCap ATOMIC"), -1);
-  display = Result<std::unique_ptr<Display>>(Error{"released"});
+  display = Result<std::unique_ptr<Display>>(Error::device("released"));
 
   const toml::table typo = parseToml("[display.kms]\nconector = \"HDMI-A-1\"\n");
   ctx.settings = typo["display"]["kms"].as_table();

@@ -76,11 +76,12 @@ TEST(HalRegistry, UnknownNameIsAnErrorListingTheKnownOnes) {
 
 TEST(HalRegistry, RegisteringANameTwiceIsAProgrammingError) {
   sim::registerSimBackends();
-  EXPECT_THROW(registerCameraBackend("sim",
-                                     [](const BackendContext&) {
-                                       return Result<std::unique_ptr<DepthCamera>>(Error{"unused"});
-                                     }),
-               std::logic_error);
+  EXPECT_THROW(
+      registerCameraBackend("sim",
+                            [](const BackendContext&) {
+                              return Result<std::unique_ptr<DepthCamera>>(Error::device("unused"));
+                            }),
+      std::logic_error);
   EXPECT_THROW(registerDisplayBackend("", {}), std::logic_error);
 }
 

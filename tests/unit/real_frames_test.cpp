@@ -96,7 +96,7 @@ TEST_P(RealFrames, RenderInEveryMethodAndThePointCloudHasFarMoreHoles) {
   EXPECT_GT(empty[2] - empty[0], 0.08);
 }
 
-INSTANTIATE_TEST_SUITE_P(SharedData, RealFrames, ::testing::ValuesIn(kFrames),
+INSTANTIATE_TEST_SUITE_P(TestData, RealFrames, ::testing::ValuesIn(kFrames),
                          [](const ::testing::TestParamInfo<RealFrame>& param_info) {
                            std::string n = param_info.param.name;
                            for (char& c : n) {

@@ -60,11 +60,11 @@ const EvalRow* find(const std::vector<EvalRow>& rows, const std::string& scene, 
 Status writeText(const std::filesystem::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   if (!out) {
-    return Error{fmt::format("cannot create {}", path.string())};
+    return Error::io(fmt::format("cannot create {}", path.string()));
   }
   out << text;
   if (!out.flush()) {
-    return Error{fmt::format("writing {} failed", path.string())};
+    return Error::io(fmt::format("writing {} failed", path.string()));
   }
   return Ok{};
 }

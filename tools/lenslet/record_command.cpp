@@ -84,7 +84,8 @@ Result<CameraSettings> readCameraSettings(const std::string& path, const std::st
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    return Error{fmt::format("cannot open configuration '{}': {}", path, std::strerror(errno))};
+    return Error::configuration(
+        fmt::format("cannot open configuration '{}': {}", path, std::strerror(errno)));
   }
   std::ostringstream text;
   text << in.rdbuf();
@@ -95,12 +96,13 @@ Result<CameraSettings> readCameraSettings(const std::string& path, const std::st
   settings.document = std::move(document).value();
   if (const toml::node* camera = settings.document.get("camera")) {
     if (!camera->is_table()) {
-      return Error{fmt::format("{}:{}: camera must be a table", path, camera->source().begin.line)};
+      return Error::configuration(
+          fmt::format("{}:{}: camera must be a table", path, camera->source().begin.line));
     }
     if (const toml::node* table = camera->as_table()->get(name)) {
       if (!table->is_table()) {
-        return Error{fmt::format("{}:{}: camera.{} must be a table", path,
-                                 table->source().begin.line, name)};
+        return Error::configuration(fmt::format("{}:{}: camera.{} must be a table", path,
+                                                table->source().begin.line, name));
       }
       settings.table = table->as_table();
     }
@@ -244,7 +246,8 @@ int runRecord(const RecordOptions& o) {
     pollfd p{camera.eventFd(), POLLIN, 0};
     const int n = ::poll(&p, 1, timeout_ms);
     if (n < 0 && errno != EINTR) {
-      failure = Error{fmt::format("poll on the camera failed: {}", std::strerror(errno))};
+      failure =
+          Error::configuration(fmt::format("poll on the camera failed: {}", std::strerror(errno)));
       break;
     }
     if (n > 0) {

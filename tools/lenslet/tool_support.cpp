@@ -25,11 +25,12 @@ Status checkOutputPath(const std::string& path, const std::string& option) {
   const fs::path target(path);
   std::error_code ec;
   if (fs::is_directory(target, ec)) {
-    return Error{fmt::format("{} {}: is a folder; give a file name", option, path)};
+    return Error::io(fmt::format("{} {}: is a folder; give a file name", option, path));
   }
   const fs::path parent = target.parent_path().empty() ? fs::path(".") : target.parent_path();
   if (!fs::is_directory(parent, ec)) {
-    return Error{fmt::format("{} {}: the folder {} does not exist", option, path, parent.string())};
+    return Error::io(
+        fmt::format("{} {}: the folder {} does not exist", option, path, parent.string()));
   }
   return Ok{};
 }
