@@ -539,6 +539,14 @@ void readModel(TableReader& t, UnitConfig& c) {
   t.number("edge_depth_ratio", 0.001, 1.0, "of the mean depth", c.mesh.edge_depth_ratio);
 }
 
+void readDepthFilter(TableReader& t, UnitConfig& c) {
+  TemporalFilterSpec& f = c.depth_filter;
+  t.boolean("enabled", f.enabled);
+  t.number("alpha", 0.01, 1.0, "1 = no filtering", f.alpha);
+  t.number("gate_sigmas", 0.5, 20.0, "noise sigmas", f.gate_sigmas);
+  t.number("noise_scale", 0.1, 20.0, "of the Kinect v2 model", f.noise_scale);
+}
+
 void readRender(TableReader& t, UnitConfig& c) {
   t.choice<Pickup>("pickup", {{"orthoscopic", Pickup::Orthoscopic}, {"direct", Pickup::Direct}},
                    c.render.pickup);
@@ -725,6 +733,7 @@ constexpr std::array kSections{
     Section{"eia", readEia},
     Section{"mapping", readMapping},
     Section{"model", readModel},
+    Section{"depth_filter", readDepthFilter},
     Section{"render", readRender},
     Section{"presets", readPresets},
     Section{"camera", readCamera},

@@ -12,6 +12,7 @@
 #include <toml++/toml.h>
 
 #include "pipeline/core/result.h"
+#include "pipeline/depth/temporal_depth_filter.h"
 #include "pipeline/mesh/mesh_spec.h"
 #include "pipeline/optics/display_spec.h"
 #include "pipeline/optics/mapping_spec.h"
@@ -70,6 +71,7 @@ struct UnitConfig {
   MappingSpec mapping;
   ModelMethod method = ModelMethod::Polygon;
   MeshSpec mesh;
+  TemporalFilterSpec depth_filter;  // the live stream's depth, before meshing
   RenderSpec render;
   std::vector<DepthPreset> presets{{"near", 32.0}, {"middle", 43.0}, {"far", 53.0}};
   int start_preset = 1;  // 0-based index into presets (the file uses 1-based)

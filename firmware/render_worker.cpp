@@ -6,6 +6,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "pipeline/depth/temporal_depth_filter.h"
 #include "pipeline/render/thread_pool.h"
 
 namespace lenslet::firmware {
@@ -14,10 +15,12 @@ namespace {
 struct Renderer {
   explicit Renderer(const UnitConfig& config)
       : pool(config.render.threads),
-        frame(config.display, config.mapping, config.mesh, config.render, pool) {}
+        frame(config.display, config.mapping, config.mesh, config.render, pool),
+        depth_filter(config.depth_filter) {}
   ThreadPool pool;
   FrameRenderer frame;
   std::optional<DisplayMapping> previous;
+  TemporalDepthFilter depth_filter;  // the stream's history; new with a new configuration
 };
 
 }  // namespace
@@ -97,8 +100,11 @@ void RenderWorker::run(std::stop_token stop) {
         renderer.reset();  // one Embree device at a time
         renderer = std::make_unique<Renderer>(config ? *config : UnitConfig{});
       }
+      // The job's frame may be shared (the camera's mailbox): filter a copy.
+      RgbdFrame frame = job.frame;
+      frame.depth_mm = renderer->depth_filter.apply(job.frame.depth_mm);
       out.result =
-          renderer->frame.render(job.frame, job.method, job.depth_mm, out.eia, renderer->previous);
+          renderer->frame.render(frame, job.method, job.depth_mm, out.eia, renderer->previous);
       renderer->previous = out.result.mapping;
       if (job.mirror) {
         cv::flip(out.eia, out.eia, 1);  // lens order and each elemental image: x -> -x

@@ -27,11 +27,11 @@ if [ "$sanitize" = thread ]; then
   # The service's CIIR focus test is left to the plain and ASan runs: it is
   # a sweep of the same loop, ten times slower under TSan.
   ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld|FirmwareService' \
-    -E 'PresetButtonsMoveTheSharpestPlane'
+    -E 'PresetButtonsMoveTheSharpestPlane|SimWorldFlicker'
 elif [ "$sanitize" = address ]; then
   # Everything but the evaluation and the per-ISA reruns, which the plain run
 # covers (3x slower here).
-  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick|embree_isa_'
+  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick|embree_isa_|SimWorldFlicker'
 else
   ctest --output-on-failure -j"$(nproc)"
 fi

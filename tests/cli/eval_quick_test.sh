@@ -59,6 +59,14 @@ awk -F, 'NR > 1 { p[$1 "," $2 "," $3] = $4; s[$1 "," $2 "," $3] = $5; cells[$1 "
 check "polygon methods beat points: SSIM in every cell, PSNR at 32 mm and on average" \
   test $? -eq 0 || cat "$tmp/cells.txt"
 
+# Steadiness: one line per scene, and the temporal depth filter steadies each.
+for scene in basic complicated multi; do
+  line=$(grep "^flicker $scene: " "$tmp/a/results.md")
+  check "results.md states the flicker of $scene ($line)" \
+    awk -v l="$line" 'BEGIN { n = split(l, w, " "); f = w[3] + 0; u = w[6] + 0;
+      exit !(n >= 7 && f > u && f > 20) }'
+done
+
 "$lenslet" eval --quick --out "$tmp/b" >/dev/null 2>&1
 check "the same seed gives the same numbers" cmp -s "$tmp/a/results.csv" "$tmp/b/results.csv"
 

@@ -19,6 +19,7 @@
 #include "pipeline/eval/ciir.h"
 #include "pipeline/eval/image_metrics.h"
 #include "pipeline/render/frame_renderer.h"
+#include "sim/world/flicker.h"
 #include "sim/world/ground_truth.h"
 #include "sim/world/scene_description.h"
 #include "sim/world/simulated_kinect2.h"
@@ -154,6 +155,29 @@ int runEval(const EvalOptions& o) {
     }
   }
 
+  // Steadiness: each scene frozen, filmed again and again, at the start
+  // preset with the unit's depth filter.
+  std::vector<FlickerRow> flicker;
+  for (const std::string& scene_name : scenes) {
+    auto scene = sim::builtinScene(scene_name);
+    if (!scene) {
+      reportError(cmd, scene.error().message);
+      return kExitFailure;
+    }
+    sim::FlickerSetup setup{cfg.display,
+                            cfg.mapping,
+                            cfg.mesh,
+                            cfg.render,
+                            ModelMethod::Polygon,
+                            cfg.presets.at(static_cast<size_t>(cfg.start_preset)).depth_mm,
+                            o.quick ? 3 : 8};
+    setup.mapping.anchor = AnchorMode::Auto;  // the scene's subject centre
+    const sim::Flicker f = sim::measureFlicker(*scene, *kinect_spec, setup, cfg.depth_filter, pool);
+    flicker.push_back({scene_name, f.filtered_db, f.unfiltered_db});
+    fmt::print(stderr, "eval flicker {}: {:.1f} dB (unfiltered {:.1f} dB)\n", scene_name,
+               f.filtered_db, f.unfiltered_db);
+  }
+
   const fs::path out(o.out);
   const std::string settings = fmt::format(
       "Scenes: built-in {}; simulated Kinect v2 (seed {}); planes 32 / 43 / 53 mm; paper's lateral "
@@ -161,7 +185,7 @@ int runEval(const EvalOptions& o) {
       fmt::join(scenes, ", "), o.seed, cfg.display.lenses_x, cfg.display.lenses_y,
       DisplayGeometry(cfg.display).eiaWidth(), DisplayGeometry(cfg.display).eiaHeight());
   for (const Status& s : {writeResultsCsv(out / "results.csv", rows),
-                          writeResultsMarkdown(out / "results.md", rows, settings),
+                          writeResultsMarkdown(out / "results.md", rows, flicker, settings),
                           writeImage(out / "psnr.png", plotResults(rows))}) {
     if (!s) {
       reportError(cmd, s.error().message);

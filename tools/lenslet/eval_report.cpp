@@ -108,7 +108,7 @@ Status writeResultsCsv(const std::filesystem::path& path, const std::vector<Eval
 }
 
 Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& rows,
-                            const std::string& settings) {
+                            const std::vector<FlickerRow>& flicker, const std::string& settings) {
   std::string md = "# Lenslet evaluation: PSNR of CIIR reconstructions (Fig. 14 layout)\n\n";
   md += settings + "\n\n";
   md +=
@@ -167,6 +167,16 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
       }
     }
     md += "\n";
+  }
+  if (!flicker.empty()) {
+    md +=
+        "\n## Steadiness\n\nA still scene filmed again and again (only the camera's noise "
+        "changes): mean PSNR between consecutive polygon CIIRs at the start preset, with the "
+        "temporal depth filter (unfiltered in brackets). Higher is steadier.\n\n";
+    for (const FlickerRow& f : flicker) {
+      md += fmt::format("flicker {}: {:.1f} dB (unfiltered {:.1f} dB)\n", f.scene, f.filtered_db,
+                        f.unfiltered_db);
+    }
   }
   return writeText(path, md);
 }

@@ -27,9 +27,18 @@ struct EvalRow {
 std::optional<double> paperPsnr(const std::string& scene, double plane_mm,
                                 const std::string& method);
 
+// How steady a still scene is: mean PSNR between consecutive CIIRs at the
+// start preset, with the temporal depth filter and without.
+struct FlickerRow {
+  std::string scene;
+  double filtered_db = 0;
+  double unfiltered_db = 0;
+};
+
 Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows);
+// Also states each scene's flicker as `flicker <scene>: <value> dB`.
 Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& rows,
-                            const std::string& settings);
+                            const std::vector<FlickerRow>& flicker, const std::string& settings);
 // Grouped bars per (scene, plane), one colour per method, the paper's values
 // as ticks.
 cv::Mat plotResults(const std::vector<EvalRow>& rows);
