@@ -7,9 +7,23 @@
 
 namespace lenslet::sim {
 
+bool visibleFromCamera(const WorldTracer& world, const Vec3& point_mm) {
+  const double distance = norm(point_mm);
+  if (!(distance > 0.0)) {
+    return false;
+  }
+  // The camera's ray to the point may meet its own surface a hair early or
+  // late (tessellation, float rounding): 1 mm is far below any gap between
+  // two surfaces of our scenes.
+  constexpr double kToleranceMm = 1.0;
+  const auto blocker =
+      world.trace(Vec3{0, 0, 0}, point_mm / distance, 0.0, distance - kToleranceMm);
+  return !blocker.has_value();
+}
+
 cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
                              const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool,
-                             double near_mm, double far_mm) {
+                             double near_mm, double far_mm, GroundTruth reference) {
   cv::Mat eia(display.eiaHeight(), display.eiaWidth(), CV_8UC3, cv::Scalar(0, 0, 0));
   const cv::Vec3b background(spec.background_rgb[2], spec.background_rgb[1],
                              spec.background_rgb[0]);
@@ -58,14 +72,18 @@ cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& di
       hits.resize(rays.size());
       world.traceMany(rays, hits);
       // Surfaces outside the working depth range are not part of the
-      // displayed model (a capture drops them too): look past them.
+      // displayed model (a capture drops them too), nor, for the
+      // camera-visible reference, surfaces the camera cannot see: look
+      // past them.
+      const auto shown = [&](const SurfaceSample& s) {
+        return s.point_mm.z >= near_mm && s.point_mm.z <= far_mm &&
+               (reference == GroundTruth::Full || visibleFromCamera(world, s.point_mm));
+      };
       for (size_t p = 0; p < rays.size(); ++p) {
-        for (int pass = 0; pass < 16 && hits[p] &&
-                           (hits[p]->point_mm.z < near_mm || hits[p]->point_mm.z > far_mm);
-             ++pass) {
+        for (int pass = 0; pass < 16 && hits[p] && !shown(*hits[p]); ++pass) {
           hits[p] = world.trace(rays[p].origin_mm, rays[p].dir, hits[p]->t + 1e-3);
         }
-        if (hits[p] && (hits[p]->point_mm.z < near_mm || hits[p]->point_mm.z > far_mm)) {
+        if (hits[p] && !shown(*hits[p])) {
           hits[p].reset();
         }
       }

@@ -26,9 +26,20 @@ namespace lenslet::sim {
 // far_mm] (the mapping's working range, which a capture drops as well) are
 // looked through. Returns CV_8UC3 BGR, eiaHeight x eiaWidth.
 // Runs on: the calling thread plus the pool's workers.
+//
+// reference CameraVisible keeps only the surface points that the camera
+// sees from its centre (the world frame's origin): what a capture could
+// hold at best. The others (tops, backs, the regions an object hides) are
+// looked through like surfaces outside the working range.
+enum class GroundTruth { Full, CameraVisible };
 cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
                              const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool,
                              double near_mm = 0.0,
-                             double far_mm = std::numeric_limits<double>::infinity());
+                             double far_mm = std::numeric_limits<double>::infinity(),
+                             GroundTruth reference = GroundTruth::Full);
+
+// Whether the camera at the world's origin sees `point_mm` (a point on a
+// surface of `world`): nothing lies between them.
+bool visibleFromCamera(const WorldTracer& world, const Vec3& point_mm);
 
 }  // namespace lenslet::sim

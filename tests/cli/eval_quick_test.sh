@@ -29,7 +29,9 @@ for f in results.csv results.md psnr.png; do
   check "wrote $f" test -s "$tmp/a/$f"
 done
 check "results.csv has the documented header" \
-  test "$(head -n 1 "$tmp/a/results.csv")" = "scene,plane_mm,method,psnr_db,ssim"
+  test "$(head -n 1 "$tmp/a/results.csv")" = "scene,plane_mm,method,psnr_db,ssim,reference"
+check "results.csv has rows for both references" \
+  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f6 | sort -u | tr '\n' ' ')" = "camera_visible full "
 check "results.csv has rows for three methods" \
   test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f3 | sort -u | tr '\n' ' ')" = "points polygon polygon-edge "
 
@@ -37,7 +39,7 @@ check "results.csv has rows for three methods" \
 # both polygon methods beat the point cloud in SSIM in every cell, in PSNR in
 # every cell at 32 mm (where the paper's lateral scale leaves the point cloud
 # its holes), and in PSNR on average over all cells.
-awk -F, 'NR > 1 { p[$1 "," $2 "," $3] = $4; s[$1 "," $2 "," $3] = $5; cells[$1 "," $2] = $2 }
+awk -F, 'NR > 1 && $6 == "full" { p[$1 "," $2 "," $3] = $4; s[$1 "," $2 "," $3] = $5; cells[$1 "," $2] = $2 }
   END {
     bad = 0; n = 0; sum_pts = 0; sum_poly = 0; sum_edge = 0
     for (c in cells) {
@@ -58,6 +60,27 @@ awk -F, 'NR > 1 { p[$1 "," $2 "," $3] = $4; s[$1 "," $2 "," $3] = $5; cells[$1 "
   }' "$tmp/a/results.csv" >"$tmp/cells.txt"
 check "polygon methods beat points: SSIM in every cell, PSNR at 32 mm and on average" \
   test $? -eq 0 || cat "$tmp/cells.txt"
+
+# Against what the camera sees, no capture-based method scores lower than
+# against the full scene, and on average every one scores higher (tops,
+# backs and disocclusions are gone; a scene whose every displayed surface
+# faces the camera, like basic, scores the same).
+awk -F, 'NR > 1 { p[$1 "," $2 "," $3 "," $6] = $4; key[$1 "," $2 "," $3] = 1 }
+  END {
+    bad = 0; n = 0; gain = 0
+    for (k in key) {
+      n++; gain += p[k ",camera_visible"] - p[k ",full"]
+      if (p[k ",camera_visible"] < p[k ",full"] - 0.001) {
+        print k ": camera_visible " p[k ",camera_visible"] " < full " p[k ",full"]; bad++
+      }
+    }
+    if (!(n > 0 && gain / n > 0.1)) { print "mean gain " gain / n " dB"; bad++ }
+    exit bad > 0
+  }' "$tmp/a/results.csv" >"$tmp/visible.txt"
+check "no method scores lower against the camera-visible reference, and all gain on average" \
+  test $? -eq 0 || cat "$tmp/visible.txt"
+check "results.md shows the camera-visible table" \
+  grep -q '^## Against what the camera sees (reference camera_visible)' "$tmp/a/results.md"
 
 # Steadiness: one line per scene, and the temporal depth filter steadies each.
 for scene in basic complicated multi; do

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "pipeline/eval/image_metrics.h"
 #include "pipeline/render/frame_renderer.h"
@@ -84,6 +85,68 @@ TEST(SimWorldGroundTruth, MatchesThePolygonEiaOfANoiseFreeCapture) {
 TEST(SimWorldGroundTruth, DirectPickupMatchesToo) {
   const Case c = renderBoth(Pickup::Direct);
   EXPECT_GT(psnrDb(c.truth, c.captured), 35.0);
+}
+
+// A ball in front of the poster: the camera sees the ball and the poster
+// around it, not the poster behind the ball.
+constexpr std::string_view kBallBeforePoster = R"(
+[[object]]
+name = "poster"
+type = "plane"
+width_mm = 1800
+height_mm = 1500
+pose = { position_mm = [0, 0, 1000] }
+texture = { type = "solid", color = "#f0c060" }
+
+[[object]]
+name = "ball"
+type = "sphere"
+radius_mm = 100
+pose = { position_mm = [0, 0, 700] }
+texture = { type = "solid", color = "#203a80" }
+)";
+
+TEST(SimWorldGroundTruth, VisibleFromCameraIsWhatTheCameraRaySeesFirst) {
+  Result<SceneDescription> scene = parseScene(kBallBeforePoster, "ball.toml", {});
+  ASSERT_TRUE(scene.ok()) << scene.error().message;
+  const WorldTracer world(*scene, 0.0, 2);
+  const auto front = world.trace({0, 0, 0}, {0, 0, 1});
+  ASSERT_TRUE(front.has_value());
+  EXPECT_NEAR(front->point_mm.z, 600.0, 1.0);
+  EXPECT_TRUE(visibleFromCamera(world, front->point_mm));
+  // Past the ball (its back faces away and is not traced): the poster.
+  const auto behind = world.trace({0, 0, 0}, {0, 0, 1}, front->t + 250.0);
+  ASSERT_TRUE(behind.has_value());
+  EXPECT_NEAR(behind->point_mm.z, 1000.0, 1.0);
+  EXPECT_FALSE(visibleFromCamera(world, behind->point_mm));
+  // The poster beside the ball.
+  EXPECT_TRUE(visibleFromCamera(world, {400, 0, 1000}));
+}
+
+// The camera-visible reference shows the poster where the full one shows
+// the ball's top and side seen from the display's viewpoint: looking at the
+// ball from another angle than the camera's, the two references differ, and
+// only there.
+TEST(SimWorldGroundTruth, CameraVisibleReferenceDropsWhatTheCameraCannotSee) {
+  Result<SceneDescription> scene = parseScene(kBallBeforePoster, "ball.toml", {});
+  ASSERT_TRUE(scene.ok()) << scene.error().message;
+  const WorldTracer world(*scene, 0.0, 2);
+  ThreadPool pool(2);
+  const DisplayGeometry display(DisplaySpec{});
+  DisplayMapping map;
+  map.anchor_mm = {0, 0, 700};
+  map.scale = 0.2;
+  map.depth_scale = 0.2;
+  map.central_depth_mm = 43.0;
+  const cv::Mat full = renderGroundTruthEia(world, display, map, RenderSpec{}, pool);
+  const cv::Mat visible = renderGroundTruthEia(world, display, map, RenderSpec{}, pool, 0.0, 1e9,
+                                               GroundTruth::CameraVisible);
+  cv::Mat diff, gray;
+  cv::absdiff(full, visible, diff);
+  cv::cvtColor(diff, gray, cv::COLOR_BGR2GRAY);
+  const int differing = cv::countNonZero(gray);
+  EXPECT_GT(differing, 0);
+  EXPECT_LT(differing, static_cast<int>(full.total() / 4));
 }
 
 }  // namespace

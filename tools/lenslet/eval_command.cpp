@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <fmt/ranges.h>
+#include <opencv2/core.hpp>
 
 #include "pipeline/camera/frame_io.h"
 #include "pipeline/eval/ciir.h"
@@ -117,11 +118,17 @@ int runEval(const EvalOptions& o) {
           sim::renderGroundTruthEia(world, renderer.display(), mapping, cfg.render, pool,
                                     cfg.mapping.near_mm, cfg.mapping.far_mm);
       const cv::Mat truth = reconstructCiir(truth_eia, renderer.display(), z, &pool);
+      const cv::Mat visible_eia = sim::renderGroundTruthEia(
+          world, renderer.display(), mapping, cfg.render, pool, cfg.mapping.near_mm,
+          cfg.mapping.far_mm, sim::GroundTruth::CameraVisible);
+      const cv::Mat visible = reconstructCiir(visible_eia, renderer.display(), z, &pool);
       std::vector<SheetTile> ciir_row;
       ciir_row.push_back({fmt::format("ground truth, CIIR {:g} mm", z), truth});
       for (const MethodSpec& m : kMethods) {
         const cv::Mat rec = reconstructCiir(eias[m.name], renderer.display(), z, &pool);
-        rows.push_back({scene_name, z, m.name, psnrDb(rec, truth), ssimLuma(rec, truth)});
+        rows.push_back({scene_name, z, m.name, psnrDb(rec, truth), ssimLuma(rec, truth), "full"});
+        rows.push_back({scene_name, z, m.name, psnrDb(rec, visible), ssimLuma(rec, visible),
+                        "camera_visible"});
         ciir_row.push_back({fmt::format("{}, CIIR {:g} mm", m.name, z), rec});
         if (!o.quick) {
           const fs::path file =
@@ -144,11 +151,12 @@ int runEval(const EvalOptions& o) {
       ++done;
       const double elapsed =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const EvalRow* r = &rows[rows.size() - 3];
+      const EvalRow* r = &rows[rows.size() - 6];  // full, visible for each method
       fmt::print(stderr,
                  "eval [{}/{}] {} {:g} mm: points {:.1f} dB, polygon {:.1f} dB, polygon-edge "
-                 "{:.1f} dB ({:.0f} s)\n",
-                 done, total, scene_name, z, r[0].psnr_db, r[1].psnr_db, r[2].psnr_db, elapsed);
+                 "{:.1f} dB; camera-visible reference {:.1f} / {:.1f} / {:.1f} dB ({:.0f} s)\n",
+                 done, total, scene_name, z, r[0].psnr_db, r[2].psnr_db, r[4].psnr_db, r[1].psnr_db,
+                 r[3].psnr_db, r[5].psnr_db, elapsed);
     }
     if (make_sheet) {
       sheet.insert(sheet.begin(), std::move(eia_row));
@@ -178,6 +186,14 @@ int runEval(const EvalOptions& o) {
                f.filtered_db, f.unfiltered_db);
   }
 
+  const auto bothPlots = [](const std::vector<EvalRow>& all) {
+    cv::Mat plot;
+    cv::vconcat(plotResults(rowsOf(all, "full")),
+                plotResults(rowsOf(all, "camera_visible"),
+                            "PSNR (dB) of CIIR vs the camera-visible ground truth"),
+                plot);
+    return plot;
+  };
   const fs::path out(o.out);
   const std::string settings = fmt::format(
       "Scenes: built-in {}; simulated Kinect v2 (seed {}); planes 32 / 43 / 53 mm; paper's lateral "
@@ -186,7 +202,7 @@ int runEval(const EvalOptions& o) {
       DisplayGeometry(cfg.display).eiaWidth(), DisplayGeometry(cfg.display).eiaHeight());
   for (const Status& s : {writeResultsCsv(out / "results.csv", rows),
                           writeResultsMarkdown(out / "results.md", rows, flicker, settings),
-                          writeImage(out / "psnr.png", plotResults(rows))}) {
+                          writeImage(out / "psnr.png", bothPlots(rows))}) {
     if (!s) {
       reportError(cmd, s.error().message);
       return kExitFailure;

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <map>
 
 #include <fmt/core.h>
@@ -98,17 +99,26 @@ std::optional<double> paperPsnr(const std::string& scene, double plane_mm,
   return std::nullopt;
 }
 
+std::vector<EvalRow> rowsOf(const std::vector<EvalRow>& rows, const std::string& reference) {
+  std::vector<EvalRow> out;
+  std::copy_if(rows.begin(), rows.end(), std::back_inserter(out),
+               [&](const EvalRow& r) { return r.reference == reference; });
+  return out;
+}
+
 Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows) {
-  std::string text = "scene,plane_mm,method,psnr_db,ssim\n";
+  std::string text = "scene,plane_mm,method,psnr_db,ssim,reference\n";
   for (const auto& r : rows) {
-    text +=
-        fmt::format("{},{:g},{},{:.3f},{:.4f}\n", r.scene, r.plane_mm, r.method, r.psnr_db, r.ssim);
+    text += fmt::format("{},{:g},{},{:.3f},{:.4f},{}\n", r.scene, r.plane_mm, r.method, r.psnr_db,
+                        r.ssim, r.reference);
   }
   return writeText(path, text);
 }
 
-Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& rows,
+Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& all_rows,
                             const std::vector<FlickerRow>& flicker, const std::string& settings) {
+  const std::vector<EvalRow> rows = rowsOf(all_rows, "full");
+  const std::vector<EvalRow> visible = rowsOf(all_rows, "camera_visible");
   std::string md = "# Lenslet evaluation: PSNR of CIIR reconstructions (Fig. 14 layout)\n\n";
   md += settings + "\n\n";
   md +=
@@ -168,6 +178,30 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
     }
     md += "\n";
   }
+  if (!visible.empty()) {
+    md +=
+        "\n## Against what the camera sees (reference camera_visible)\n\nThe same CIIRs against "
+        "the ground truth restricted to the surface points the camera sees from its centre: "
+        "what a capture could hold at best. PSNR in dB / SSIM.\n\n| plane | method |";
+    for (const auto& s : scenesOf(visible)) {
+      md += fmt::format(" {} |", s);
+    }
+    md += "\n|---|---|";
+    for (size_t k = 0; k < scenesOf(visible).size(); ++k) {
+      md += "---|";
+    }
+    md += "\n";
+    for (double z : planesOf(visible)) {
+      for (const auto& method : kMethods) {
+        md += fmt::format("| {:g} mm | {} |", z, method);
+        for (const auto& s : scenesOf(visible)) {
+          const EvalRow* r = find(visible, s, z, method);
+          md += r ? fmt::format(" {:.1f} / {:.3f} |", r->psnr_db, r->ssim) : std::string(" - |");
+        }
+        md += "\n";
+      }
+    }
+  }
   if (!flicker.empty()) {
     md +=
         "\n## Steadiness\n\nA still scene filmed again and again (only the camera's noise "
@@ -181,7 +215,7 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
   return writeText(path, md);
 }
 
-cv::Mat plotResults(const std::vector<EvalRow>& rows) {
+cv::Mat plotResults(const std::vector<EvalRow>& rows, const std::string& title) {
   const auto scenes = scenesOf(rows);
   const auto planes = planesOf(rows);
   const int groups = static_cast<int>(scenes.size() * planes.size());
@@ -206,8 +240,7 @@ cv::Mat plotResults(const std::vector<EvalRow>& rows) {
                 cv::LINE_AA);
   }
   cv::line(img, {left, top}, {left, top + height}, cv::Scalar(0, 0, 0), 1);
-  cv::putText(img, "PSNR (dB) of CIIR vs ground truth; ticks: the paper's values", {left, 30}, font,
-              0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, title, {left, 30}, font, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   int g = 0;
   for (const auto& s : scenes) {
     for (double z : planes) {

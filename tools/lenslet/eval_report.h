@@ -20,7 +20,13 @@ struct EvalRow {
   std::string method;   // points, polygon, polygon-edge
   double psnr_db = 0;
   double ssim = 0;
+  // The ground truth compared against: "full" (the whole scene) or
+  // "camera_visible" (only what the camera sees from its centre).
+  std::string reference = "full";
 };
+
+// The rows of one reference.
+std::vector<EvalRow> rowsOf(const std::vector<EvalRow>& rows, const std::string& reference);
 
 // The paper's Fig. 14 values (dB) for its three objects, in the order of our
 // built-in scenes; nullopt for methods the paper did not measure.
@@ -41,7 +47,9 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
                             const std::vector<FlickerRow>& flicker, const std::string& settings);
 // Grouped bars per (scene, plane), one colour per method, the paper's values
 // as ticks.
-cv::Mat plotResults(const std::vector<EvalRow>& rows);
+cv::Mat plotResults(
+    const std::vector<EvalRow>& rows,
+    const std::string& title = "PSNR (dB) of CIIR vs ground truth; ticks: the paper's values");
 
 struct SheetTile {
   std::string label;
