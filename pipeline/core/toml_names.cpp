@@ -2,9 +2,14 @@
 
 #include <fmt/format.h>
 
+#include "pipeline/core/toml_text_guard.h"
+
 namespace lenslet {
 
 Result<toml::table> parseTomlDocument(std::string_view text, const std::string& source_name) {
+  if (Status guarded = checkTomlText(text, source_name); !guarded) {
+    return guarded.error();  // before toml++ sees text it may mishandle
+  }
   auto syntaxError = [&](const toml::parse_error& e) {
     return Error{fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, e.source().begin.line,
                              e.source().begin.column, e.description())};
