@@ -6,6 +6,8 @@
 #include <opencv2/core.hpp>
 #include <turbojpeg.h>
 
+#include "pipeline/kinect2/registration.h"
+
 namespace lenslet::hal::kinect2 {
 
 ColorJpegDecoder::ColorJpegDecoder() : handle_(tjInitDecompress()) {
@@ -23,6 +25,13 @@ Result<cv::Mat> ColorJpegDecoder::decode(std::span<const uint8_t> jpeg) {
   if (tjDecompressHeader3(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), &width,
                           &height, &subsampling, &colorspace) != 0) {
     return Error{std::string("colour JPEG header: ") + tjGetErrorStr2(handle_)};
+  }
+  // The header's size is checked before the image is allocated: a few bytes
+  // can declare 65535 x 65535 pixels.
+  if (width != lenslet::kinect2::kColorWidth || height != lenslet::kinect2::kColorHeight) {
+    return Error{"colour JPEG is " + std::to_string(width) + "x" + std::to_string(height) +
+                 ", expected the Kinect v2's " + std::to_string(lenslet::kinect2::kColorWidth) +
+                 "x" + std::to_string(lenslet::kinect2::kColorHeight)};
   }
   cv::Mat image(height, width, CV_8UC3);
   if (tjDecompress2(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), image.data,

@@ -18,7 +18,8 @@ class ColorJpegDecoder {
   ColorJpegDecoder(const ColorJpegDecoder&) = delete;
   ColorJpegDecoder& operator=(const ColorJpegDecoder&) = delete;
 
-  // CV_8UC3 BGR, flipped left-right; an Error for a damaged JPEG.
+  // CV_8UC3 BGR, flipped left-right; an Error for a damaged JPEG or one of
+  // another size than 1920x1080 (refused before anything is allocated).
   // Runs on: one thread at a time.
   Result<cv::Mat> decode(std::span<const uint8_t> jpeg);
 

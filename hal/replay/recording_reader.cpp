@@ -95,17 +95,38 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
   if (!in) {
     return Error{fmt::format("{}: cannot open (a recording needs its frame list)", csv)};
   }
-  std::string line;
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) {
+    return Error{fmt::format("{}: read error", csv)};
+  }
+  Result<std::vector<RecordingEntry>> entries = parseRecordingIndex(text, csv);
+  if (!entries) {
+    return entries.error();
+  }
+  reader.entries_ = std::move(entries).value();
+  return reader;
+}
+
+Result<std::vector<RecordingEntry>> parseRecordingIndex(std::string_view text,
+                                                        const std::string& csv) {
+  std::vector<RecordingEntry> entries;
   int number = 0;
   size_t fields = 0;   // of the header, for every row
   std::string header;  // for messages
   const auto fail = [&](const std::string& what) {
     return Error{fmt::format("{}:{}: {}", csv, number, what)};
   };
-  while (std::getline(in, line)) {
+  size_t pos = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) {
+      end = text.size();
+    }
+    std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
     ++number;
     if (!line.empty() && line.back() == '\r') {
-      line.pop_back();
+      line.remove_suffix(1);
     }
     if (number == 1) {
       if (line == kFramesHeader) {
@@ -129,9 +150,9 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
     RecordingEntry entry;
     entry.line = number;
     size_t index = 0;
-    if (!parseInteger(f[0], index) || index != reader.entries_.size() + 1) {
+    if (!parseInteger(f[0], index) || index != entries.size() + 1) {
       return fail(fmt::format("index '{}' should be {} (rows count from 1, in order)", f[0],
-                              reader.entries_.size() + 1));
+                              entries.size() + 1));
     }
     if (!parseInteger(f[1], entry.sequence)) {
       return fail(fmt::format("sequence '{}' is not an unsigned integer", f[1]));
@@ -139,9 +160,9 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
     if (!parseInteger(f[2], entry.timestamp_ns)) {
       return fail(fmt::format("timestamp_ns '{}' is not an integer", f[2]));
     }
-    if (!reader.entries_.empty() && entry.timestamp_ns < reader.entries_.back().timestamp_ns) {
+    if (!entries.empty() && entry.timestamp_ns < entries.back().timestamp_ns) {
       return fail(fmt::format("timestamp_ns {} is before the previous row's {}", entry.timestamp_ns,
-                              reader.entries_.back().timestamp_ns));
+                              entries.back().timestamp_ns));
     }
     if (!isInside(f[3], kDepthFolder)) {
       return fail(fmt::format("depth '{}' is not a file under {}/", f[3], kDepthFolder));
@@ -158,18 +179,15 @@ Result<RecordingReader> RecordingReader::open(const fs::path& folder) {
     if (fields == 6) {
       entry.color_as_sent_file = f[5];
     }
-    reader.entries_.push_back(std::move(entry));
-  }
-  if (in.bad()) {
-    return Error{fmt::format("{}: read error", csv)};
+    entries.push_back(std::move(entry));
   }
   if (number == 0) {
     return Error{fmt::format("{}: empty, expected the header '{}'", csv, kFramesHeader)};
   }
-  if (reader.entries_.empty()) {
+  if (entries.empty()) {
     return Error{fmt::format("{}: no frames (only the header)", csv)};
   }
-  return reader;
+  return entries;
 }
 
 Result<RgbdFrame> RecordingReader::load(size_t i) const {

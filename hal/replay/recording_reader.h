@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "pipeline/camera/camera_model.h"
@@ -30,6 +31,12 @@ struct RecordingEntry {
   std::string color_as_sent_file;
   int line = 0;  // in frames.csv, for messages
 };
+
+// The rows of a recording's frames.csv, checked as RecordingReader::open
+// checks them (header, fields, indices in order, timestamps not going back,
+// file names inside their folders); source_name names the file in messages.
+Result<std::vector<RecordingEntry>> parseRecordingIndex(std::string_view text,
+                                                        const std::string& source_name);
 
 // Runs on: any thread; load() may run concurrently with itself (const).
 class RecordingReader {

@@ -154,11 +154,14 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
   if (in.bad()) {
     return Error{fmt::format("cannot read PLY mesh '{}'", path.string())};
   }
+  return parsePlyMesh(data, path.string());
+}
 
+Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_name) {
   constexpr std::string_view kEnd = "end_header\n";
   const size_t end = data.find(kEnd);
   if (end == std::string::npos) {
-    return Error{fmt::format("PLY mesh '{}' has no 'end_header' line", path.string())};
+    return Error{fmt::format("PLY mesh '{}' has no 'end_header' line", source_name)};
   }
   const size_t body = end + kEnd.size();
 
@@ -166,7 +169,7 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
   // comment lines are skipped.
   std::vector<std::string> lines;
   {
-    std::istringstream text(data.substr(0, body));
+    std::istringstream text(std::string(data.substr(0, body)));
     for (std::string line; std::getline(text, line);) {
       if (!line.empty() && line.back() == '\r') {
         line.pop_back();
@@ -192,7 +195,7 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
       static_cast<size_t>(faces) > kMaxCount) {
     return Error{
         fmt::format("PLY mesh '{}': header lacks valid 'element vertex N' / 'element face M' lines",
-                    path.string())};
+                    source_name)};
   }
   std::vector<std::string> expected;
   {
@@ -207,7 +210,7 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
     return Error{fmt::format(
         "PLY mesh '{}': header is not the binary_little_endian x y z / red green blue / "
         "vertex_indices layout that writePlyMesh writes",
-        path.string())};
+        source_name)};
   }
 
   const size_t n = static_cast<size_t>(vertices), m = static_cast<size_t>(faces);
@@ -216,7 +219,7 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
     return Error{
         fmt::format("PLY mesh '{}': body has {} bytes, expected {} for {} vertices and "
                     "{} faces",
-                    path.string(), data.size() - body, expected_bytes, n, m)};
+                    source_name, data.size() - body, expected_bytes, n, m)};
   }
 
   PlyMesh mesh;
@@ -234,8 +237,8 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
   }
   for (size_t f = 0; f < m; ++f) {
     if (static_cast<uint8_t>(*p) != 3) {
-      return Error{fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3", path.string(),
-                               f, static_cast<int>(static_cast<uint8_t>(*p)))};
+      return Error{fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3", source_name, f,
+                               static_cast<int>(static_cast<uint8_t>(*p)))};
     }
     ++p;
     for (int c = 0; c < 3; ++c, p += sizeof(int32_t)) {
@@ -244,7 +247,7 @@ Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
         return Error{
             fmt::format("PLY mesh '{}': face {} has vertex index {}, but there are {} "
                         "vertices",
-                        path.string(), f, index, n)};
+                        source_name, f, index, n)};
       }
       mesh.triangles.push_back(static_cast<uint32_t>(index));
     }

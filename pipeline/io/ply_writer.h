@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <span>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "pipeline/core/result.h"
@@ -30,5 +32,7 @@ Status writePlyMesh(const std::filesystem::path& path, std::span<const float> xy
 
 // Reads back exactly the format writePlyMesh writes (comments allowed).
 Result<PlyMesh> readPlyMesh(const std::filesystem::path& path);
+// The same from the file's bytes; source_name is used in messages.
+Result<PlyMesh> parsePlyMesh(std::string_view bytes, const std::string& source_name);
 
 }  // namespace lenslet

@@ -60,7 +60,7 @@ std::optional<int64_t> toInteger(std::string_view word) {
 
 uint8_t colorByte(double value, bool unit_range) {
   const double v = unit_range ? value * 255.0 : value;
-  return static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+  return static_cast<uint8_t>(std::lround(std::clamp(v, 0.0, 255.0)));
 }
 
 // Checks what both readers promise: indices in range, finite positions, at
@@ -79,6 +79,12 @@ Status validate(const MeshData& mesh, const std::string& source) {
   for (size_t k = 0; k < mesh.xyz.size(); ++k) {
     if (!std::isfinite(mesh.xyz[k])) {
       return Error{fmt::format("{}: vertex {} has a non-finite coordinate", source, k / 3)};
+    }
+  }
+  // A double beyond float's range becomes infinite as a float.
+  for (size_t k = 0; k < mesh.uv.size(); ++k) {
+    if (!std::isfinite(mesh.uv[k])) {
+      return Error{fmt::format("{}: vertex {} has a non-finite texture coordinate", source, k / 2)};
     }
   }
   return Ok{};
@@ -127,6 +133,28 @@ bool isFloatType(PlyType type) {
   return type == PlyType::Float32 || type == PlyType::Float64;
 }
 
+// The largest value of an integer type (list lengths are integers).
+double plyMax(PlyType type) {
+  switch (type) {
+    case PlyType::Int8:
+      return std::numeric_limits<int8_t>::max();
+    case PlyType::UInt8:
+      return std::numeric_limits<uint8_t>::max();
+    case PlyType::Int16:
+      return std::numeric_limits<int16_t>::max();
+    case PlyType::UInt16:
+      return std::numeric_limits<uint16_t>::max();
+    case PlyType::Int32:
+      return std::numeric_limits<int32_t>::max();
+    case PlyType::UInt32:
+      return std::numeric_limits<uint32_t>::max();
+    case PlyType::Float32:
+    case PlyType::Float64:
+      break;
+  }
+  return 0;
+}
+
 struct PlyProperty {
   std::string name;
   PlyType type = PlyType::Float32;
@@ -144,6 +172,22 @@ struct PlyElement {
 class PlyBody {
  public:
   PlyBody(std::string_view bytes, bool ascii) : bytes_(bytes), ascii_(ascii) {}
+
+  size_t remaining() const { return bytes_.size() - pos_; }
+
+  // The most records of an element that the rest of the body can hold. A
+  // record needs at least one value per property (an empty list still has
+  // its length): in binary the sizes of those values, in ascii one character
+  // and one separator each.
+  size_t maxRecords(const std::vector<PlyProperty>& properties) const {
+    size_t record = 0;
+    for (const PlyProperty& p : properties) {
+      record += ascii_ ? 2 : plySize(p.is_list ? p.count_type : p.type);
+    }
+    // In ascii the last value of the file needs no separator after it.
+    const size_t bytes = ascii_ ? remaining() + 1 : remaining();
+    return record == 0 ? std::numeric_limits<size_t>::max() : bytes / record;
+  }
 
   std::optional<double> read(PlyType type) {
     if (ascii_) {
@@ -359,13 +403,6 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
       if (ir < 0 || ig < 0 || ib < 0) {
         ir = ig = ib = -1;
       }
-      mesh.xyz.reserve(3 * e.count);
-      if (iu >= 0) {
-        mesh.uv.reserve(2 * e.count);
-      }
-      if (ir >= 0) {
-        mesh.bgr.reserve(3 * e.count);
-      }
     }
     if (is_face) {
       if (have_faces) {
@@ -386,6 +423,26 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
       }
     }
 
+    // Counts from the header are checked against the bytes that are there
+    // before anything is allocated or looped over.
+    if (e.properties.empty()) {
+      continue;  // records of no values take no bytes
+    }
+    if (const size_t most = body.maxRecords(e.properties); e.count > most) {
+      return Error{fmt::format(
+          "{}: element {} declares {} records, but the {} bytes left in the file hold at most {}",
+          source, e.name, e.count, body.remaining(), most)};
+    }
+    if (is_vertex) {
+      mesh.xyz.reserve(3 * e.count);
+      if (iu >= 0) {
+        mesh.uv.reserve(2 * e.count);
+      }
+      if (ir >= 0) {
+        mesh.bgr.reserve(3 * e.count);
+      }
+    }
+
     std::vector<double> values(e.properties.size(), 0.0);
     std::vector<int64_t> corners;
     for (size_t item = 0; item < e.count; ++item) {
@@ -401,7 +458,8 @@ Result<MeshData> parsePly(std::string_view bytes, const std::string& source) {
           continue;
         }
         const auto count = body.read(p.count_type);
-        if (!count || *count < 0 || *count != std::floor(*count)) {
+        // (An ascii file may write any number where an integer belongs.)
+        if (!count || *count < 0 || *count != std::floor(*count) || *count > plyMax(p.count_type)) {
           return Error{
               fmt::format("{}: {} {}: bad list length of '{}'", source, e.name, item, p.name)};
         }
