@@ -20,6 +20,9 @@ option(LENSLET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(LENSLET_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
 set(LENSLET_SANITIZE "" CACHE STRING "Sanitizer build: '', 'address' (ASan+UBSan) or 'thread' (TSan)")
 set_property(CACHE LENSLET_SANITIZE PROPERTY STRINGS "" address thread)
+# The libFuzzer targets of tests/fuzz (scripts/fuzz.sh): clang only, and every
+# project target is then built with coverage for libFuzzer, ASan and UBSan.
+option(LENSLET_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 # Warning and sanitizer flags live on INTERFACE targets that every project
 # target links, so that third-party code is never built with -Werror.
@@ -41,12 +44,24 @@ elseif(LENSLET_SANITIZE STREQUAL "thread")
 elseif(NOT LENSLET_SANITIZE STREQUAL "")
   message(FATAL_ERROR "LENSLET_SANITIZE must be '', 'address' or 'thread', not '${LENSLET_SANITIZE}'")
 endif()
+if(LENSLET_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LENSLET_FUZZ needs clang (libFuzzer), e.g. CXX=clang++; found ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  if(NOT LENSLET_SANITIZE STREQUAL "")
+    message(FATAL_ERROR "LENSLET_FUZZ brings its own sanitizers; leave LENSLET_SANITIZE empty")
+  endif()
+  target_compile_options(lenslet_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(lenslet_options INTERFACE -fsanitize=address,undefined)
+endif()
 
 include(GNUInstallDirs)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(PNG REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -66,6 +81,10 @@ endif()
 
 if(LENSLET_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
+endif()
+
+if(LENSLET_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 # The default configuration, and the camera files it and the simulator use.

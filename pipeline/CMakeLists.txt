@@ -4,7 +4,7 @@ add_library(lenslet_pipeline STATIC ${LENSLET_PIPELINE_SOURCES})
 target_include_directories(lenslet_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lenslet_pipeline
   PUBLIC opencv_core opencv_imgproc opencv_imgcodecs tomlplusplus::tomlplusplus fmt::fmt Threads::Threads
-  PRIVATE embree lenslet_warnings lenslet_options)
+  PRIVATE embree PNG::PNG lenslet_warnings lenslet_options)
 target_link_libraries(lenslet_pipeline INTERFACE lenslet_options)
 
 # The Kinect v2 depth decoder's per-pixel loops vectorise only when sqrt

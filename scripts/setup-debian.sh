@@ -1,6 +1,8 @@
 #!/bin/sh
 # Installs every Debian 12 package that Lenslet's build, tests and tools need.
 # Idempotent: apt-get skips what is already there. Run as root (or via sudo).
+# Arguments name further packages that one script needs (scripts/fuzz.sh:
+# clang and libFuzzer's runtime).
 set -eu
 
 PACKAGES="
@@ -8,8 +10,9 @@ PACKAGES="
   libembree-dev libopencv-dev libtomlplusplus-dev libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libgpiod-dev libdrm-dev libusb-1.0-0-dev libv4l-dev libfreenect-dev libfreenect-bin
-  libsystemd-dev libturbojpeg0-dev libfreetype-dev fonts-dejavu-core
+  libsystemd-dev libturbojpeg0-dev libpng-dev libfreetype-dev fonts-dejavu-core
 "
+PACKAGES="$PACKAGES $*"
 
 if [ "$(id -u)" -ne 0 ]; then
   SUDO=sudo

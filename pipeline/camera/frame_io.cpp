@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "pipeline/camera/png_decoder.h"
 
 namespace lenslet {
 
@@ -50,9 +53,9 @@ std::string describeType(int type) {
   return fmt::format("{} {}-channel", depth, CV_MAT_CN(type));
 }
 
-// Reads the file as stored (bit depth and channels unchanged) so that callers
-// can say exactly what is wrong with it.
-Result<cv::Mat> readUnchanged(const std::filesystem::path& path, const char* what) {
+}  // namespace
+
+Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* what) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
     return Error{fmt::format("{} '{}' does not exist", what, path.string())};
@@ -60,9 +63,29 @@ Result<cv::Mat> readUnchanged(const std::filesystem::path& path, const char* wha
   if (!std::filesystem::is_regular_file(path, ec)) {
     return Error{fmt::format("{} '{}' is not a regular file", what, path.string())};
   }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    return Error{
+        fmt::format("{} '{}' cannot be opened: {}", what, path.string(), std::strerror(errno))};
+  }
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  if (in.bad()) {
+    return Error{fmt::format("{} '{}' cannot be read", what, path.string())};
+  }
+  // PNGs through our own libpng reader, which keeps libpng's messages off
+  // stderr; the other formats through OpenCV.
+  if (isPng(bytes)) {
+    Result<cv::Mat> png = decodePng(bytes);
+    if (!png) {
+      return Error{
+          fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), png.error().message)};
+    }
+    return png;
+  }
   cv::Mat image;
   try {
-    image = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+    image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     return Error{fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), e.what())};
   }
@@ -72,6 +95,8 @@ Result<cv::Mat> readUnchanged(const std::filesystem::path& path, const char* wha
   }
   return image;
 }
+
+namespace {
 
 Status checkSize(const cv::Mat& image, const std::filesystem::path& path, const char* what,
                  const Intrinsics& expected, const char* camera) {
@@ -116,7 +141,7 @@ Result<cv::Mat> loadDepthImage(const std::filesystem::path& path, double units_p
     return Error{fmt::format("depth image '{}': units per metre must be > 0, found {}",
                              path.string(), units_per_metre)};
   }
-  Result<cv::Mat> raw = readUnchanged(path, kWhat);
+  Result<cv::Mat> raw = readImageFile(path, kWhat);
   if (!raw) {
     return raw;
   }
@@ -134,7 +159,7 @@ Result<cv::Mat> loadDepthImage(const std::filesystem::path& path, double units_p
 
 Result<cv::Mat> loadColorImage(const std::filesystem::path& path, const Intrinsics& expected) {
   constexpr const char* kWhat = "colour image";
-  Result<cv::Mat> raw = readUnchanged(path, kWhat);
+  Result<cv::Mat> raw = readImageFile(path, kWhat);
   if (!raw) {
     return raw;
   }
@@ -204,7 +229,7 @@ Status writeImage(const std::filesystem::path& path, const cv::Mat& image) {
 
 Result<cv::Mat> loadEiaImage(const std::filesystem::path& path) {
   constexpr const char* kWhat = "element image";
-  Result<cv::Mat> raw = readUnchanged(path, kWhat);
+  Result<cv::Mat> raw = readImageFile(path, kWhat);
   if (!raw) {
     return raw;
   }

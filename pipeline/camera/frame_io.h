@@ -13,6 +13,13 @@
 
 namespace lenslet {
 
+// The image in a file as stored (what cv::imread gives with
+// cv::IMREAD_UNCHANGED). PNGs are decoded by png_decoder.h, so that a damaged
+// one prints nothing (libpng's default handler would print on stderr) and
+// the Error is the only message; other formats go to OpenCV. `what` names the
+// file in messages ("colour image").
+Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* what);
+
 // Single-channel 16-bit depth image (PNG) of expected.width x expected.height,
 // in units_per_metre (1000 for mm, 5000 for TUM), to CV_32FC1 millimetres.
 // 0 stays 0 (no depth).

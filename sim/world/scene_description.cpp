@@ -13,9 +13,10 @@
 #include <utility>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <toml++/toml.h>
 
+#include "pipeline/camera/frame_io.h"
 #include "pipeline/core/toml_names.h"
 
 // Assigns the value of a Result-returning expression or returns its error.
@@ -92,6 +93,40 @@ constexpr int kMaxGrid = 4096;
 
 std::string_view typeName(const toml::node& node) {
   return tomlTypeName(node.type());
+}
+
+// An image as stored (readImageFile) to 8-bit BGR, as cv::IMREAD_COLOR reads it.
+Result<cv::Mat> toBgr8(cv::Mat image, const std::filesystem::path& file) {
+  if (image.depth() == CV_16U) {
+    image.convertTo(image, CV_8U, 1.0 / 257.0);
+  }
+  if (image.depth() != CV_8U ||
+      (image.channels() != 1 && image.channels() != 3 && image.channels() != 4)) {
+    return Error{
+        fmt::format("image file '{}' is not 8- or 16-bit grey, BGR or BGRA", file.string())};
+  }
+  if (image.channels() == 1) {
+    cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, image, cv::COLOR_BGRA2BGR);
+  }
+  return image;
+}
+
+// An image as stored to one channel of 8 or 16 bits, as cv::IMREAD_GRAYSCALE
+// | cv::IMREAD_ANYDEPTH reads it.
+Result<cv::Mat> toGrey(cv::Mat image, const std::filesystem::path& file) {
+  if ((image.depth() != CV_8U && image.depth() != CV_16U) ||
+      (image.channels() != 1 && image.channels() != 3 && image.channels() != 4)) {
+    return Error{
+        fmt::format("height image '{}' is not 8- or 16-bit grey, BGR or BGRA", file.string())};
+  }
+  if (image.channels() == 3) {
+    cv::cvtColor(image, image, cv::COLOR_BGR2GRAY);
+  } else if (image.channels() == 4) {
+    cv::cvtColor(image, image, cv::COLOR_BGRA2GRAY);
+  }
+  return image;
 }
 
 std::string joinKey(std::string_view prefix, std::string_view key) {
@@ -392,13 +427,15 @@ Result<TextureDesc> parseTexture(const Checker& c, const toml::node& node,
       LENSLET_SIM_CHECK(parseResolution(c, value, full, tex));
     } else if (key == "file") {
       LENSLET_SIM_ASSIGN(tex.file, c.existingFile(value, full, "image"));
-      cv::Mat image = cv::imread(tex.file.string(), cv::IMREAD_COLOR);
-      if (image.empty()) {
-        return c.at(value, full,
-                    fmt::format("names image file '{}', which OpenCV cannot read as an image",
-                                tex.file.string()));
+      Result<cv::Mat> image = readImageFile(tex.file, "image file");
+      if (image) {
+        image = toBgr8(std::move(image).value(), tex.file);
       }
-      tex.image = std::make_shared<const cv::Mat>(std::move(image));
+      if (!image) {
+        return c.at(value, full,
+                    fmt::format("names an image that cannot be used: {}", image.error().message));
+      }
+      tex.image = std::make_shared<const cv::Mat>(std::move(image).value());
     } else if (key == "squares") {
       if (value.is_integer()) {
         int64_t n = 0;
@@ -612,14 +649,16 @@ Status parseShape(const Checker& c, const toml::table& t, const std::string& pre
     if (image != nullptr) {
       const std::string key = joinKey(prefix, "height_image");
       LENSLET_SIM_ASSIGN(shape.file, c.existingFile(*image, key, "height image"));
-      cv::Mat raw = cv::imread(shape.file.string(), cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
-      if (raw.empty()) {
+      Result<cv::Mat> raw = readImageFile(shape.file, "height image");
+      if (raw) {
+        raw = toGrey(std::move(raw).value(), shape.file);
+      }
+      if (!raw) {
         return c.at(*image, key,
-                    fmt::format("names image file '{}', which OpenCV cannot read as an image",
-                                shape.file.string()));
+                    fmt::format("names an image that cannot be used: {}", raw.error().message));
       }
       cv::Mat heights;
-      raw.convertTo(heights, CV_32F, raw.depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0);
+      raw->convertTo(heights, CV_32F, raw->depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0);
       shape.height_map = std::make_shared<const cv::Mat>(std::move(heights));
     } else {
       const std::string wprefix = joinKey(prefix, "waves");

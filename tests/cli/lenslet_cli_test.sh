@@ -381,6 +381,16 @@ expect_rc 1
 expect_stderr "colour image '$TMP/missing_color.png'" "does not exist"
 report "missing colour file: exit 1, message names the path"
 
+# Issue 9: libpng's own "libpng error: Read Error" came before our message.
+head -c 3000 "$DEPTH" >"$TMP/truncated_depth.png"
+render_with "$TMP/truncated_depth.png" "$COLOR"
+expect_rc 1
+expect_stderr "depth image '$TMP/truncated_depth.png'" "truncated PNG"
+grep -q libpng "$TMP/stderr" && fail "stderr has libpng's own message"
+[ "$(wc -l <"$TMP/stderr")" -eq 1 ] || fail "stderr has $(wc -l <"$TMP/stderr") lines, expected our one message"
+expect_no_file "$X"
+report "truncated depth PNG: exit 1, only our message (naming the path) on stderr"
+
 render_with "$DEPTH" "$COLOR" "$TMP/no_camera.toml"
 expect_rc 1
 expect_stderr "camera file '$TMP/no_camera.toml'" "does not exist"
