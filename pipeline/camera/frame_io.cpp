@@ -5,6 +5,8 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -55,7 +57,51 @@ std::string describeType(int type) {
 
 }  // namespace
 
-Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* what) {
+std::optional<cv::Size> jpegHeaderSize(std::span<const uint8_t> bytes) {
+  if (bytes.size() < 4 || bytes[0] != 0xFF || bytes[1] != 0xD8) {
+    return std::nullopt;
+  }
+  size_t at = 2;
+  while (at + 4 <= bytes.size()) {
+    if (bytes[at] != 0xFF) {
+      return std::nullopt;  // not at a marker: damaged, OpenCV will say so
+    }
+    const uint8_t marker = bytes[at + 1];
+    if (marker == 0xFF) {
+      at += 1;  // fill byte
+      continue;
+    }
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD8)) {
+      at += 2;  // markers without a length
+      continue;
+    }
+    const size_t length = static_cast<size_t>(bytes[at + 2]) << 8 | bytes[at + 3];
+    // SOF0-SOF15 but DHT (C4), JPG (C8) and DAC (CC): precision, height, width.
+    const bool frame =
+        marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (frame) {
+      if (length < 7 || at + 9 > bytes.size()) {
+        return std::nullopt;
+      }
+      const int height = bytes[at + 5] << 8 | bytes[at + 6];
+      const int width = bytes[at + 7] << 8 | bytes[at + 8];
+      return cv::Size(width, height);
+    }
+    if (marker == 0xDA || marker == 0xD9 || length < 2) {
+      return std::nullopt;  // scan data or the end before any frame header
+    }
+    at += 2 + length;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+// readImageFile; for a JPEG whose size is known (a colour image), the size in
+// its header is checked first, as a few bytes can declare 65500 x 65500
+// pixels and OpenCV allocates them before it decodes.
+Result<cv::Mat> readImage(const std::filesystem::path& path, const char* what,
+                          const Intrinsics* expected) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) {
     return Error{fmt::format("{} '{}' does not exist", what, path.string())};
@@ -72,6 +118,13 @@ Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* wha
                                    std::istreambuf_iterator<char>());
   if (in.bad()) {
     return Error{fmt::format("{} '{}' cannot be read", what, path.string())};
+  }
+  if (const std::optional<cv::Size> size = jpegHeaderSize(bytes);
+      size && expected != nullptr &&
+      (size->width != expected->width || size->height != expected->height)) {
+    return Error{fmt::format("{} '{}' is {}x{}, but the camera file's colour camera is {}x{}", what,
+                             path.string(), size->width, size->height, expected->width,
+                             expected->height)};
   }
   // PNGs through our own libpng reader, which keeps libpng's messages off
   // stderr; the other formats through OpenCV.
@@ -94,6 +147,12 @@ Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* wha
                              path.string())};
   }
   return image;
+}
+
+}  // namespace
+
+Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* what) {
+  return readImage(path, what, nullptr);
 }
 
 namespace {
@@ -159,7 +218,7 @@ Result<cv::Mat> loadDepthImage(const std::filesystem::path& path, double units_p
 
 Result<cv::Mat> loadColorImage(const std::filesystem::path& path, const Intrinsics& expected) {
   constexpr const char* kWhat = "colour image";
-  Result<cv::Mat> raw = readImageFile(path, kWhat);
+  Result<cv::Mat> raw = readImage(path, kWhat, &expected);
   if (!raw) {
     return raw;
   }

@@ -3,7 +3,10 @@
 // camera file, and writing images. Every failure names the file and says what
 // was found against what was expected.
 
+#include <cstdint>
 #include <filesystem>
+#include <optional>
+#include <span>
 
 #include <opencv2/core/mat.hpp>
 
@@ -19,6 +22,11 @@ namespace lenslet {
 // the Error is the only message; other formats go to OpenCV. `what` names the
 // file in messages ("colour image").
 Result<cv::Mat> readImageFile(const std::filesystem::path& path, const char* what);
+
+// The width and height in a JPEG's frame header (SOFn), or nothing if the
+// bytes are not a JPEG or end before one. loadColorImage checks it against
+// the camera file before the image is decoded.
+std::optional<cv::Size> jpegHeaderSize(std::span<const uint8_t> bytes);
 
 // Single-channel 16-bit depth image (PNG) of expected.width x expected.height,
 // in units_per_metre (1000 for mm, 5000 for TUM), to CV_32FC1 millimetres.

@@ -3,6 +3,8 @@
 // input that would otherwise allocate gigabytes or loop for hours.
 
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <span>
 #include <string>
 #include <vector>
@@ -13,6 +15,7 @@
 
 #include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/replay/recording_reader.h"
+#include "pipeline/camera/frame_io.h"
 #include "pipeline/io/ply_writer.h"
 #include "sim/world/mesh_file.h"
 
@@ -170,6 +173,33 @@ TEST(ParserBounds, KinectJpegSizeIsCheckedBeforeTheImageIsAllocated) {
   const Result<cv::Mat> huge = decoder.decode(jpeg);
   ASSERT_FALSE(huge.ok());
   EXPECT_TRUE(hasText(huge.error().message, "30000x20000, expected"));
+}
+
+TEST(ParserBounds, ColourJpegSizeIsCheckedAgainstTheCameraFileBeforeDecoding) {
+  cv::Mat small(8, 16, CV_8UC3, cv::Scalar(10, 20, 30));
+  std::vector<uint8_t> jpeg, progressive;
+  ASSERT_TRUE(cv::imencode(".jpg", small, jpeg));
+  ASSERT_TRUE(cv::imencode(".jpg", small, progressive, {cv::IMWRITE_JPEG_PROGRESSIVE, 1}));
+  EXPECT_EQ(jpegHeaderSize(jpeg), cv::Size(16, 8));
+  EXPECT_EQ(jpegHeaderSize(progressive), cv::Size(16, 8));
+  EXPECT_FALSE(jpegHeaderSize(std::vector<uint8_t>(jpeg.begin(), jpeg.begin() + 20)).has_value());
+  const size_t at = sofSize(jpeg);
+  ASSERT_GT(at, 0u);
+  jpeg[at] = 20000 >> 8;
+  jpeg[at + 1] = 20000 & 0xFF;
+  jpeg[at + 2] = 30000 >> 8;
+  jpeg[at + 3] = 30000 & 0xFF;
+  const std::filesystem::path file =
+      std::filesystem::path(testing::TempDir()) / "lenslet_parser_bounds_huge.jpg";
+  std::ofstream(file, std::ios::binary)
+      .write(reinterpret_cast<const char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
+  Intrinsics expected;
+  expected.width = 16;
+  expected.height = 8;
+  const Result<cv::Mat> colour = loadColorImage(file, expected);
+  ASSERT_FALSE(colour.ok());
+  EXPECT_TRUE(hasText(colour.error().message,
+                      "is 30000x20000, but the camera file's colour camera is 16x8"));
 }
 
 }  // namespace
