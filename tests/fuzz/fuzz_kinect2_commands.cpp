@@ -1,10 +1,9 @@
 // The Kinect v2 bring-up and start sequence (hal/kinect2/kinect2_device.h)
 // against a device whose every answer comes from the fuzzer: each bulk read
 // on the command endpoint is, by one byte of the input, a timeout, an unplug,
-// a completion record (with the right or a wrong sequence), or a data phase
-// of any length with the input's bytes. What start() returns is then parsed
-// as the camera parses it. An exhausted input answers with timeouts, so every
-// run ends.
+// a completion record with any sequence, a data phase of any length, or what
+// the protocol expects next; data phases start with the input's bytes. What start() returns is then
+// parsed as the camera parses it. An exhausted input answers with timeouts, so every run ends.
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
@@ -50,8 +49,9 @@ class FuzzedDevice : public k2::UsbDevice {
   Result<size_t> bulkWrite(uint8_t, std::span<const uint8_t> data, unsigned) override {
     if (Result<k2::Request> request = k2::parseRequest(data); request) {
       sequence_ = request->sequence;
+      data_due_ = request->max_response_bytes > 0;
     }
-    switch (in_.u8() % 8) {
+    switch (in_.u8() % 16) {
       case 0:
         return error("bulk OUT", k2::TransferStatus::TimedOut);
       case 1:
@@ -60,35 +60,27 @@ class FuzzedDevice : public k2::UsbDevice {
         return data.size();
     }
   }
+  // Mostly what the protocol expects next (the data phase, then the
+  // completion), so that the fuzzer gets through the start sequence; one
+  // input byte in eight makes it something else.
   Result<size_t> bulkRead(uint8_t, std::span<uint8_t> buffer, unsigned) override {
     if (in_.empty()) {
       return error("bulk IN", k2::TransferStatus::TimedOut);
     }
-    switch (in_.u8() % 8) {
+    const uint8_t choice = in_.u8();
+    const bool data_phase = data_due_;
+    data_due_ = false;
+    switch (choice % 16) {
       case 0:
         return error("bulk IN", k2::TransferStatus::TimedOut);
       case 1:
         return error("bulk IN", k2::TransferStatus::NoDevice);
       case 2:
-      case 3: {
-        // A completion record, echoing the request's sequence or not.
-        const uint32_t echoed = in_.u8() % 4 == 0 ? in_.u32() : sequence_;
-        const std::vector<uint8_t> completion = k2::encodeCompletion(echoed, in_.u8());
-        const size_t n = std::min(buffer.size(), completion.size());
-        std::copy_n(completion.begin(), n, buffer.begin());
-        return n;
-      }
-      case 4: {
-        // The whole buffer, from the input (zeros after its end).
-        in_.fill(buffer);
-        return buffer.size();
-      }
-      default: {
-        // Any length up to the buffer's.
-        const size_t n = std::min<size_t>(buffer.size(), in_.u16());
-        in_.fill(buffer.first(n));
-        return n;
-      }
+        return completion(buffer, in_.u32());  // any sequence, perhaps early
+      case 3:
+        return dataPhase(buffer, std::min<size_t>(buffer.size(), in_.u32() % 0x200000));
+      default:
+        return data_phase ? dataPhase(buffer, buffer.size()) : completion(buffer, sequence_);
     }
   }
   Result<uint32_t> isoBytesPerInterval(int, int, uint8_t) override {
@@ -116,10 +108,27 @@ class FuzzedDevice : public k2::UsbDevice {
     return Ok{};
   }
 
+  size_t completion(std::span<uint8_t> buffer, uint32_t echoed) {
+    const std::vector<uint8_t> record = k2::encodeCompletion(echoed, in_.u8() % 8 == 0 ? 1 : 0);
+    const size_t n = std::min(buffer.size(), record.size());
+    std::copy_n(record.begin(), n, buffer.begin());
+    return n;
+  }
+  // n bytes: up to 255 from the input, then zeros, so that a long response
+  // costs a short input.
+  size_t dataPhase(std::span<uint8_t> buffer, size_t n) {
+    const size_t from_input = std::min<size_t>(n, in_.u8());
+    in_.fill(buffer.first(from_input));
+    std::fill(buffer.begin() + static_cast<std::ptrdiff_t>(from_input),
+              buffer.begin() + static_cast<std::ptrdiff_t>(n), uint8_t{0});
+    return n;
+  }
+
   lenslet::fuzz::FuzzInput& in_;
   std::string name_ = "fuzz";
   k2::UsbDeviceInfo info_{};
   uint32_t sequence_ = 0;
+  bool data_due_ = false;  // the last request asked for a data phase
 };
 
 }  // namespace
