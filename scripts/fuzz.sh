@@ -65,6 +65,8 @@ done
 [ -n "$running" ] && wait $running
 
 status=0
+passed=0
+failed=0
 printf '%-22s %12s %8s  %s\n' target executions added findings
 for t in $targets; do
   dir="$out/$t"
@@ -73,10 +75,13 @@ for t in $targets; do
   findings=$(ls "$dir/crashes" | wc -l)
   if [ "$(cat "$dir/result")" = ok ] && [ "$findings" -eq 0 ]; then
     verdict=none
+    passed=$((passed + 1))
   else
     status=1
+    failed=$((failed + 1))
     verdict="$(grep -m 1 -E '^==[0-9]+==ERROR|^SUMMARY|runtime error|ALARM|out-of-memory|deadly signal' "$dir/log" || echo 'failed, see log') [$dir/crashes]"
   fi
   printf '%-22s %12s %8s  %s\n' "$t" "${execs:-?}" "${added:-?}" "$verdict"
 done
+echo "fuzz: $passed passed, $failed failed"
 exit $status
