@@ -51,8 +51,11 @@ if(LENSLET_FUZZ)
   if(NOT LENSLET_SANITIZE STREQUAL "")
     message(FATAL_ERROR "LENSLET_FUZZ brings its own sanitizers; leave LENSLET_SANITIZE empty")
   endif()
+  # -UNDEBUG keeps assert() on in every build type: toml++'s TOML_UNREACHABLE
+  # is an assertion then (in NDEBUG builds an assumption that no sanitizer
+  # sees), and so are the libraries' own checks.
   target_compile_options(lenslet_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
-    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer -UNDEBUG)
   target_link_options(lenslet_options INTERFACE -fsanitize=address,undefined)
 endif()
 

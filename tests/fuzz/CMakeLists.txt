@@ -31,9 +31,13 @@ pkg_check_modules(LENSLET_FUZZ_TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 add_library(lenslet_fuzz_parsers STATIC ${LENSLET_FUZZ_PARSER_SOURCES})
 target_include_directories(lenslet_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/hal/include)
+# toml++ header-only here, not Debian's shared library, so that its parser
+# is instrumented too: UBSan then sees toml++'s own undefined behaviour (its
+# TOML_UNREACHABLE of issue 9), and libFuzzer its coverage.
+target_compile_definitions(lenslet_fuzz_parsers PUBLIC TOML_HEADER_ONLY=1)
 target_link_libraries(lenslet_fuzz_parsers
-  PUBLIC opencv_core opencv_imgproc opencv_imgcodecs tomlplusplus::tomlplusplus fmt::fmt
-    Threads::Threads PNG::PNG PkgConfig::LENSLET_FUZZ_TURBOJPEG
+  PUBLIC opencv_core opencv_imgproc opencv_imgcodecs fmt::fmt Threads::Threads PNG::PNG
+    PkgConfig::LENSLET_FUZZ_TURBOJPEG
   PRIVATE lenslet_warnings lenslet_options)
 
 set(LENSLET_FUZZ_TARGETS
