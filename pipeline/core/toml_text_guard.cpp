@@ -1,6 +1,7 @@
 #include "pipeline/core/toml_text_guard.h"
 
 #include <cstdint>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -83,6 +84,32 @@ size_t runOf(std::string_view text, size_t at, char quote) {
   return n;
 }
 
+bool isAsciiSpace(char c) {
+  return c == ' ' || c == '\t';
+}
+
+// In a multi-line basic string, toml++ 3.3.0 asks is_whitespace (and so
+// reaches its TOML_UNREACHABLE) of the character after a backslash, of the
+// characters after a backslash and spaces, and of the first character after
+// a line-ending backslash's line breaks and indentation. The position of a
+// non-ASCII character there (text[at] is the backslash), if any. Only the
+// last case is valid TOML.
+std::optional<size_t> nonAsciiAfterBackslash(std::string_view text, size_t at) {
+  size_t k = at + 1;
+  while (k < text.size() && isAsciiSpace(text[k])) {
+    ++k;
+  }
+  if (k < text.size() && (text[k] == '\n' || text[k] == '\r')) {
+    while (k < text.size() && (isAsciiSpace(text[k]) || text[k] == '\n' || text[k] == '\r')) {
+      ++k;
+    }
+  }
+  if (k < text.size() && static_cast<unsigned char>(text[k]) >= 0x80) {
+    return k;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 Status checkTomlText(std::string_view text, const std::string& source_name) {
@@ -162,6 +189,25 @@ Status checkTomlText(std::string_view text, const std::string& source_name) {
           break;
         }
         if (context == Context::MultiLineBasic && c == '\\') {
+          if (const std::optional<size_t> bad = nonAsciiAfterBackslash(text, at)) {
+            // Only ASCII lies between: count its lines and columns.
+            for (size_t k = at; k < *bad; ++k) {
+              column = text[k] == '\n' ? 1 : column + 1;
+              line += text[k] == '\n' ? 1 : 0;
+            }
+            const Decoded d = decodeUtf8(text, *bad);
+            if (d.problem != nullptr) {
+              return refuse(fmt::format("invalid UTF-8 at byte 0x{:02X} ({})",
+                                        static_cast<unsigned char>(text[*bad]), d.problem));
+            }
+            const auto code = static_cast<uint32_t>(d.code_point);
+            return refuse(fmt::format(
+                "the non-ASCII character U+{:04X} right after a backslash, or first after a "
+                "line-ending backslash, in a multi-line string (toml++ 3.3.0 cannot read it "
+                "there; write it as {})",
+                code,
+                code > 0xFFFF ? fmt::format("\\U{:08X}", code) : fmt::format("\\u{:04X}", code)));
+          }
           escaped = true;
         } else if (c == static_cast<unsigned char>(quote)) {
           // Three quotes end the string; up to two more before them belong

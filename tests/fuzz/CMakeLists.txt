@@ -35,6 +35,8 @@ target_include_directories(lenslet_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR}
 # is instrumented too: UBSan then sees toml++'s own undefined behaviour (its
 # TOML_UNREACHABLE of issue 9), and libFuzzer its coverage.
 target_compile_definitions(lenslet_fuzz_parsers PUBLIC TOML_HEADER_ONLY=1)
+target_compile_options(lenslet_fuzz_parsers PUBLIC
+  -include ${CMAKE_CURRENT_SOURCE_DIR}/toml_as_debian_builds_it.h)
 target_link_libraries(lenslet_fuzz_parsers
   PUBLIC opencv_core opencv_imgproc opencv_imgcodecs fmt::fmt Threads::Threads PNG::PNG
     PkgConfig::LENSLET_FUZZ_TURBOJPEG

@@ -55,6 +55,33 @@ TEST(TomlTextGuard, RefusesCharactersThatReachTomlsUnreachable) {
   }
 }
 
+// Found by fuzz_unit_config: in a multi-line basic string toml++ asks
+// is_whitespace of what follows a backslash, and of the first character after
+// a line-ending backslash's line break and indentation.
+TEST(TomlTextGuard, RefusesNonAsciiWhereTomlLooksForWhitespaceAfterABackslash) {
+  const std::pair<std::string, std::string> cases[] = {
+      // The fuzzer's input, cut short: a backslash, then ü.
+      {"a = \"\"\"\n\"\xC3\xBC \"x\"\":\\\xC3\xBC'''\n",
+       "t.toml:2:10: TOML syntax error: the non-ASCII character U+00FC right after a backslash"},
+      {"a = \"\"\"x\\  \xC3\xA9\"\"\"\n", "t.toml:1:12:"},
+      // Valid TOML that toml++ 3.3.0 cannot read: é starts the line after a
+      // line-ending backslash.
+      {"a = \"\"\"x \\\r\n\n    \xC3\xA9\"\"\"\n", "t.toml:3:5:"},
+      {"a = \"\"\"\\\n\xF0\x9F\x98\x80\"\"\"\n", "write it as \\U0001F600"},
+      {"a = \"\"\"\\\n\xC3\"\"\"\n", "t.toml:2:1: TOML syntax error: invalid UTF-8"},
+  };
+  for (const auto& [text, expected] : cases) {
+    const Result<toml::table> doc = parseTomlDocument(text, "t.toml");
+    ASSERT_FALSE(doc.ok()) << text;
+    EXPECT_NE(doc.error().message.find(expected), std::string::npos) << doc.error().message;
+  }
+  // Escaped, or after an ASCII character, it is read.
+  const std::string fine = "a = \"\"\"x \\\n    \\u00E9 \xC3\xA9\\t\xC3\xA9\"\"\"\n";
+  const Result<toml::table> doc = parseTomlDocument(fine, "t.toml");
+  ASSERT_TRUE(doc.ok()) << doc.error().message;
+  EXPECT_EQ(doc->at("a").value<std::string>(), "x \xC3\xA9 \xC3\xA9\t\xC3\xA9");
+}
+
 TEST(TomlTextGuard, EveryTomlReaderRefusesItBeforeToml) {
   const Result<toml::table> doc = parseTomlDocument(kCrashingInput, "doc.toml");
   ASSERT_FALSE(doc.ok());
