@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -88,6 +89,20 @@ bool isAsciiSpace(char c) {
   return c == ' ' || c == '\t';
 }
 
+// Where toml++ ends a bare value (is_value_terminator, ASCII part).
+bool endsBareValue(unsigned char c) {
+  return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == ',' || c == ']' || c == '}' ||
+         c == '#';
+}
+
+// Whether a quote after `last` (outside strings) starts a string: after
+// whitespace, a line break, '=', '[', '{', ',' or a key's '.'. After anything
+// else it is part of a bare token, as toml++ reads it.
+bool startsString(char last) {
+  return last == ' ' || last == '\t' || last == '\n' || last == '\r' || last == '=' ||
+         last == '[' || last == '{' || last == ',' || last == '.';
+}
+
 // In a multi-line basic string, toml++ 3.3.0 asks is_whitespace (and so
 // reaches its TOML_UNREACHABLE) of the character after a backslash, of the
 // characters after a backslash and spaces, and of the first character after
@@ -125,6 +140,13 @@ Status checkTomlText(std::string_view text, const std::string& source_name) {
   }
   Context context = Context::Outside;
   bool escaped = false;  // the previous character was a backslash in a basic string
+  // Outside strings and comments, as far as needed to know where toml++
+  // reads a bare value: the last character, whether a value comes next,
+  // whether one is being read, and the arrays and inline tables open.
+  char last = '\n';
+  bool expect_value = false;
+  bool bare_value = false;
+  std::vector<char> containers;
   while (at < text.size()) {
     const auto c = static_cast<unsigned char>(text[at]);
     if (c >= 0x80) {
@@ -150,9 +172,13 @@ Status checkTomlText(std::string_view text, const std::string& source_name) {
     escaped = false;
     switch (context) {
       case Context::Outside:
+        if (bare_value && !endsBareValue(c)) {
+          break;  // quotes too: toml++ reads the token to its end
+        }
+        bare_value = false;
         if (c == '#') {
           context = Context::Comment;
-        } else if (c == '"' || c == '\'') {
+        } else if ((c == '"' || c == '\'') && startsString(last)) {
           const bool multi_line = runOf(text, at, static_cast<char>(c)) >= 3;
           advance = multi_line ? 3 : 1;
           if (c == '"') {
@@ -160,6 +186,29 @@ Status checkTomlText(std::string_view text, const std::string& source_name) {
           } else {
             context = multi_line ? Context::MultiLineLiteral : Context::LiteralString;
           }
+          expect_value = false;
+        } else if (c == '=') {
+          expect_value = true;
+        } else if (c == '[' || c == '{') {
+          if (expect_value) {  // an array or inline table, not a table header
+            containers.push_back(static_cast<char>(c));
+            expect_value = c == '[';
+          }
+        } else if (c == ']' || c == '}') {
+          if (!containers.empty() && containers.back() == (c == ']' ? '[' : '{')) {
+            containers.pop_back();
+          }
+          expect_value = false;
+        } else if (c == ',') {
+          expect_value = !containers.empty() && containers.back() == '[';
+        } else if (c == '\n') {
+          expect_value = expect_value && !containers.empty();
+        } else if (expect_value && c != ' ' && c != '\t' && c != '\r') {
+          // A number, boolean, date or anything else but a string: toml++
+          // looks ahead to its end (the next whitespace, ',', ']', '}' or
+          // '#') asking whether each character is whitespace.
+          bare_value = true;
+          expect_value = false;
         }
         break;
       case Context::Comment:
@@ -221,6 +270,9 @@ Status checkTomlText(std::string_view text, const std::string& source_name) {
         }
         break;
       }
+    }
+    if (context == Context::Outside) {
+      last = text[at + advance - 1];
     }
     for (size_t k = 0; k < advance; ++k) {
       if (text[at + k] == '\n') {

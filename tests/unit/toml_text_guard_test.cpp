@@ -82,6 +82,35 @@ TEST(TomlTextGuard, RefusesNonAsciiWhereTomlLooksForWhitespaceAfterABackslash) {
   EXPECT_EQ(doc->at("a").value<std::string>(), "x \xC3\xA9 \xC3\xA9\t\xC3\xA9");
 }
 
+// Found by fuzz_unit_config: toml++ reads a value that is not a string, an
+// array or an inline table to its end, asking of each character whether it
+// is whitespace, quotes included.
+TEST(TomlTextGuard, RefusesNonAsciiInTheTokenOfABareValue) {
+  const std::pair<std::string, std::string> cases[] = {
+      {"a = 1\"(\x01'numbepitc\xC3\xBC\" x\n", "t.toml:1:19: TOML syntax error: the non-ASCII"},
+      {"a = 1.\"\xC3\xBC\"\n", "t.toml:1:8:"},
+      {"a = [1, 2\"\xC3\xBC\"]\n", "t.toml:1:11:"},
+      {"a = { b = true'\xC3\xBC' }\n", "t.toml:1:16:"},
+      {"a = 1979-05-27 0\"\xC3\xBC\"\n", "t.toml:1:18:"},
+  };
+  for (const auto& [text, expected] : cases) {
+    const Result<toml::table> doc = parseTomlDocument(text, "t.toml");
+    ASSERT_FALSE(doc.ok()) << text;
+    EXPECT_NE(doc.error().message.find(expected), std::string::npos) << doc.error().message;
+  }
+  // Strings in arrays, inline tables, dotted keys and table headers are read.
+  const std::string fine =
+      "a = {b=\"\xC3\xBC\", c=[\"\xC3\xA9\",'\xC3\xB6', [1, \"\xC3\xA4\"]]}\n"
+      "d = [\n  # \xC3\xA9\n  \"\xC3\xBC\",\n]\n"
+      "\"k\".\"\xC3\xA9\" = 1\n"
+      "[x.\"\xC3\xBC\"]\n"
+      "e = 1979-05-27 07:32:00 # \xC3\xA9\n";
+  const Result<toml::table> doc = parseTomlDocument(fine, "t.toml");
+  ASSERT_TRUE(doc.ok()) << doc.error().message;
+  EXPECT_EQ(doc->at_path("a.c[2][1]").value<std::string>(), "\xC3\xA4");
+  EXPECT_EQ(doc->at_path("d[0]").value<std::string>(), "\xC3\xBC");
+}
+
 TEST(TomlTextGuard, EveryTomlReaderRefusesItBeforeToml) {
   const Result<toml::table> doc = parseTomlDocument(kCrashingInput, "doc.toml");
   ASSERT_FALSE(doc.ok());
@@ -188,6 +217,15 @@ TEST(TomlTextGuard, LeavesOtherSyntaxErrorsToToml) {
   const Result<toml::table> doc = parseTomlDocument("a = = 1\n", "t.toml");
   ASSERT_FALSE(doc.ok());
   EXPECT_NE(doc.error().message.find("t.toml:1:"), std::string::npos);
+  // A table header without a key fails an assertion in toml++ (seen by the
+  // fuzzers with assertions on); the library we link reports it.
+  for (const std::string& text : {"[[ = { a = 1 }\n"s, "[\x01r'x'\n"s, "[\n"s}) {
+    EXPECT_TRUE(accepted(text)) << text;
+    const Result<toml::table> header = parseTomlDocument(text, "t.toml");
+    ASSERT_FALSE(header.ok()) << text;
+    EXPECT_NE(header.error().message.find("t.toml:1:"), std::string::npos)
+        << header.error().message;
+  }
 }
 
 }  // namespace
