@@ -550,6 +550,8 @@ void readRender(TableReader& t, UnitConfig& c) {
                        {"avx2", EmbreeIsa::Avx2},
                        {"avx512", EmbreeIsa::Avx512}},
                       c.render.embree_isa);
+  t.choice<Tracer>("tracer", {{"heightfield", Tracer::HeightField}, {"embree", Tracer::Embree}},
+                   c.render.tracer);
   // A unit may be configured for kernels its CPU cannot run: refused here,
   // with what the CPU does offer, rather than ending in SIGILL at the first
   // frame.

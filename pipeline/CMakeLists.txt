@@ -17,3 +17,9 @@ set_source_files_properties(kinect2/depth_decoder.cpp PROPERTIES
 # looked for: core/shipped_files.cpp alone needs the paths.
 set_source_files_properties(core/shipped_files.cpp PROPERTIES COMPILE_DEFINITIONS
   "LENSLET_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";LENSLET_BINARY_DIR=\"${PROJECT_BINARY_DIR}\";LENSLET_INSTALL_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/lenslet\"")
+
+# The height-field tracer's packet loops: vectorised only without errno and
+# trap semantics, and never FMA-contracted (its watertight edge test needs
+# a * b - c * d to be the exact negation of c * d - a * b).
+set_source_files_properties(render/height_field_tracer.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")

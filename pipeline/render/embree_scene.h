@@ -10,24 +10,9 @@
 
 #include "pipeline/mesh/grid_mesh.h"
 #include "pipeline/render/embree_isa.h"
+#include "pipeline/render/packet_tracer.h"
 
 namespace lenslet {
-
-// Sixteen rays in structure-of-arrays form, as Embree's packets want them.
-// Only the lanes marked valid need to be filled in: RayScene never hands the
-// others to Embree as they are.
-struct alignas(64) RayPacket16 {
-  int32_t valid[16];  // -1 = trace, 0 = skip
-  float org_x[16], org_y[16], org_z[16];
-  float dir_x[16], dir_y[16], dir_z[16];
-  float tnear[16], tfar[16];
-};
-
-struct alignas(64) HitPacket16 {
-  float t[16];         // +inf where nothing was hit
-  uint32_t prim[16];   // triangle index in the mesh's kept list
-  float u[16], v[16];  // barycentrics of the hit (Embree's convention)
-};
 
 // A triangle mesh owned by the caller, for static scenes (the simulator's
 // world). positions: 3 floats per vertex plus one padding float at the end
@@ -55,7 +40,7 @@ struct RayHit {
 // does not drift as the subject moves.
 enum class BuildQuality { Low, Medium, Refit };
 
-class RayScene {
+class RayScene : public PacketTracer {
  public:
   // threads: the Embree device's thread count ("threads=N"), matched to the
   // render pool so that the two never oversubscribe the cores. isa pins
@@ -64,7 +49,7 @@ class RayScene {
   // device cannot be created.
   explicit RayScene(int threads, BuildQuality quality = BuildQuality::Refit,
                     EmbreeIsa isa = EmbreeIsa::Auto);
-  ~RayScene();
+  ~RayScene() override;
   RayScene(const RayScene&) = delete;
   RayScene& operator=(const RayScene&) = delete;
 
@@ -75,7 +60,7 @@ class RayScene {
   // not keep are skipped by an intersection filter. `mesh` must outlive the
   // next tracing calls and stay unchanged until then.
   void setMesh(const GridMesh& mesh);
-  bool empty() const { return triangles_ == 0; }
+  bool empty() const override { return triangles_ == 0; }
   // True when the last setMesh refitted instead of building from scratch.
   bool lastUpdateWasRefit() const { return last_was_refit_; }
 
@@ -92,7 +77,7 @@ class RayScene {
   // Runs on: any thread, concurrently, after setMesh. The 16 rays go to
   // Embree in packets of the device's native width (16 on AVX-512, 8 on
   // AVX2 and AVX, 4 on SSE), where Embree honours the valid mask.
-  void intersect(const RayPacket16& rays, HitPacket16& hits) const;
+  void intersect(const RayPacket16& rays, HitPacket16& hits) const override;
   // The packet width intersect() hands to Embree: 16, 8, 4 or 1.
   int nativePacketWidth() const;
   // Single ray; returns the hit distance or +inf.

@@ -29,6 +29,7 @@ FrameRenderer::FrameRenderer(const DisplaySpec& display, const MappingSpec& mapp
       render_spec_(render),
       pool_(pool),
       scene_(pool.threadCount(), build, render.embree_isa),
+      height_(TracerLoops::Auto),
       polygon_(display_, render),
       points_(display_, render) {}
 
@@ -68,9 +69,15 @@ FrameResult FrameRenderer::render(const RgbdFrame& frame, ModelMethod method,
   } else {
     result.triangles = mesh_.triangleCount();
     t = Clock::now();
-    scene_.setMesh(mesh_);
+    const PacketTracer* tracer = &scene_;
+    if (render_spec_.tracer == Tracer::HeightField) {
+      height_.setMesh(mesh_);
+      tracer = &height_;
+    } else {
+      scene_.setMesh(mesh_);
+    }
     result.timings.build_ms = msSince(t);
-    result.render = polygon_.render(scene_, mesh_, color, pool_, eia);
+    result.render = polygon_.render(*tracer, mesh_, color, pool_, eia);
     result.timings.trace_ms = result.render.trace_ms;
     result.timings.shade_ms = result.render.shade_ms;
   }

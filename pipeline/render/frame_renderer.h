@@ -17,6 +17,7 @@
 #include "pipeline/optics/display_mapping.h"
 #include "pipeline/optics/mapping_spec.h"
 #include "pipeline/render/embree_scene.h"
+#include "pipeline/render/height_field_tracer.h"
 #include "pipeline/render/point_cloud_eia.h"
 #include "pipeline/render/polygon_eia_renderer.h"
 #include "pipeline/render/render_spec.h"
@@ -61,6 +62,9 @@ class FrameRenderer {
   // The model of the last rendered frame (display frame, mm).
   const GridMesh& mesh() const { return mesh_; }
   const PointCloud& points() const { return cloud_; }
+  // The ray pass's hits of the last polygon frame.
+  const std::vector<PixelHit>& hits() const { return polygon_.hits(); }
+  Tracer tracer() const { return render_spec_.tracer; }
 
  private:
   DisplayGeometry display_;
@@ -68,7 +72,8 @@ class FrameRenderer {
   MeshSpec mesh_spec_;
   RenderSpec render_spec_;
   ThreadPool& pool_;
-  RayScene scene_;
+  RayScene scene_;             // Embree: Tracer::Embree
+  HeightFieldTracer height_;   // Tracer::HeightField
   PolygonEiaRenderer polygon_;
   PointCloudEiaRenderer points_;
   std::unique_ptr<DepthRayTable> rays_;

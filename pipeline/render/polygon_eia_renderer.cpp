@@ -46,50 +46,55 @@ bool lineHitsBox(const Vec3& o, const Vec3& d, const Aabb& box, double& t0, doub
 PolygonEiaRenderer::PolygonEiaRenderer(const DisplayGeometry& display, const RenderSpec& spec)
     : display_(display), spec_(spec) {}
 
-EiaRenderStats PolygonEiaRenderer::render(const RayScene& scene, const GridMesh& mesh,
-                                          const ColorSampler& color, ThreadPool& pool,
-                                          cv::Mat& eia) {
-  if (eia.type() != CV_8UC3 || eia.cols != display_.eiaWidth() ||
-      eia.rows != display_.eiaHeight()) {
-    throw std::invalid_argument("PolygonEiaRenderer: EIA buffer has the wrong size or type");
-  }
-  hits_.resize(static_cast<size_t>(eia.cols) * eia.rows);
+EiaRenderStats PolygonEiaRenderer::trace(const PacketTracer& scene, const GridMesh& mesh,
+                                         ThreadPool& pool) {
+  hits_.resize(static_cast<size_t>(display_.eiaWidth()) * display_.eiaHeight());
   const size_t lenses = static_cast<size_t>(display_.lensesX()) * display_.lensesY();
-  auto lensOf = [&](size_t k) {
-    return LensIndex{static_cast<int>(k % display_.lensesX()),
-                     static_cast<int>(k / display_.lensesX())};
-  };
-
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   std::atomic<size_t> rays{0}, hits{0};
   pool.parallelFor(lenses, [&](size_t begin, size_t end) {
     EiaRenderStats local;
     for (size_t k = begin; k < end; ++k) {
-      traceLens(lensOf(k), scene, mesh.bounds, local);
+      traceLens(LensIndex{static_cast<int>(k % display_.lensesX()),
+                          static_cast<int>(k / display_.lensesX())},
+                scene, mesh.bounds, local);
     }
     rays += local.rays_traced;
     hits += local.hits;
   });
+  EiaRenderStats stats;
+  stats.rays_traced = rays.load();
+  stats.hits = hits.load();
+  stats.trace_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return stats;
+}
+
+EiaRenderStats PolygonEiaRenderer::render(const PacketTracer& scene, const GridMesh& mesh,
+                                          const ColorSampler& color, ThreadPool& pool,
+                                          cv::Mat& eia) {
+  if (eia.type() != CV_8UC3 || eia.cols != display_.eiaWidth() ||
+      eia.rows != display_.eiaHeight()) {
+    throw std::invalid_argument("PolygonEiaRenderer: EIA buffer has the wrong size or type");
+  }
+  EiaRenderStats stats = trace(scene, mesh, pool);
+  const size_t lenses = static_cast<size_t>(display_.lensesX()) * display_.lensesY();
+  using Clock = std::chrono::steady_clock;
   const auto t1 = Clock::now();
   // Pixels outside every cell stay black; the shading pass fills the rest.
   eia.setTo(cv::Scalar(0, 0, 0));
   pool.parallelFor(lenses, [&](size_t begin, size_t end) {
     for (size_t k = begin; k < end; ++k) {
-      shadeLens(lensOf(k), mesh, color, eia);
+      shadeLens(LensIndex{static_cast<int>(k % display_.lensesX()),
+                          static_cast<int>(k / display_.lensesX())},
+                mesh, color, eia);
     }
   });
-  const auto t2 = Clock::now();
-
-  EiaRenderStats stats;
-  stats.rays_traced = rays.load();
-  stats.hits = hits.load();
-  stats.trace_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
-  stats.shade_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  stats.shade_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
   return stats;
 }
 
-void PolygonEiaRenderer::traceLens(LensIndex lens, const RayScene& scene, const Aabb& bounds,
+void PolygonEiaRenderer::traceLens(LensIndex lens, const PacketTracer& scene, const Aabb& bounds,
                                    EiaRenderStats& stats) {
   const PixelSpan cols = display_.columnSpan(lens.i);
   const PixelSpan rows = display_.rowSpan(lens.j);

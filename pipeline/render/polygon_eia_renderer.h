@@ -11,6 +11,7 @@
 #include "pipeline/optics/display_geometry.h"
 #include "pipeline/render/color_sampler.h"
 #include "pipeline/render/embree_scene.h"
+#include "pipeline/render/packet_tracer.h"
 #include "pipeline/render/render_spec.h"
 #include "pipeline/render/thread_pool.h"
 
@@ -25,7 +26,7 @@ struct EiaRenderStats {
 
 // What the ray pass found for one EIA pixel.
 struct PixelHit {
-  uint32_t prim = kNoHit;  // kept-triangle index
+  uint32_t prim = kNoHit;  // grid-triangle index
   float u = 0, v = 0;      // barycentrics
   static constexpr uint32_t kNoHit = 0xFFFFFFFFu;
 };
@@ -35,15 +36,21 @@ class PolygonEiaRenderer {
   PolygonEiaRenderer(const DisplayGeometry& display, const RenderSpec& spec);
 
   // Renders into `eia` (CV_8UC3 BGR, eiaHeight x eiaWidth; may be a view into
-  // a panel-sized buffer). `scene` must hold `mesh`.
+  // a panel-sized buffer). `scene` (Embree or the height-field tracer) must
+  // hold `mesh`.
   // Runs on: the calling thread plus the pool's workers.
   // Two passes over the elemental images: rays first (hits into a buffer
   // kept across frames), then shading, so that each can be timed and tuned.
-  EiaRenderStats render(const RayScene& scene, const GridMesh& mesh, const ColorSampler& color,
-                        ThreadPool& pool, cv::Mat& eia);
+  EiaRenderStats render(const PacketTracer& scene, const GridMesh& mesh,
+                        const ColorSampler& color, ThreadPool& pool, cv::Mat& eia);
+  // The ray pass alone (hits(), no shading), e.g. to compare tracers.
+  EiaRenderStats trace(const PacketTracer& scene, const GridMesh& mesh, ThreadPool& pool);
+  // What the last ray pass found, eiaWidth x eiaHeight, row-major.
+  const std::vector<PixelHit>& hits() const { return hits_; }
 
  private:
-  void traceLens(LensIndex lens, const RayScene& scene, const Aabb& bounds, EiaRenderStats& stats);
+  void traceLens(LensIndex lens, const PacketTracer& scene, const Aabb& bounds,
+                 EiaRenderStats& stats);
   void shadeLens(LensIndex lens, const GridMesh& mesh, const ColorSampler& color,
                  cv::Mat& eia) const;
 

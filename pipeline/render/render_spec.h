@@ -12,11 +12,16 @@ enum class Pickup {
   Direct,       // the paper's camera-array pickup from the lens plane (pseudoscopic)
 };
 
+// Who traces the polygon EIA's rays: Embree (the reference and fallback) or
+// the height-field tracer made for the grid mesh (same hits, faster).
+enum class Tracer { Embree, HeightField };
+
 struct RenderSpec {
   Pickup pickup = Pickup::Orthoscopic;
   std::array<uint8_t, 3> background_rgb{0, 0, 0};
   int threads = 0;                         // 0 = one per online core
   EmbreeIsa embree_isa = EmbreeIsa::Auto;  // Embree's kernel family for the polygon model
+  Tracer tracer = Tracer::HeightField;
 };
 
 }  // namespace lenslet

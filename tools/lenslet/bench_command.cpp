@@ -1,9 +1,15 @@
 // lenslet bench: per-stage time of the polygon EIA for one Kinect v2-sized
 // frame (512 x 424 depth, 1920 x 1080 colour), plus the point-cloud EIA and
-// the CIIR, as medians over repeated frames.
+// the CIIR, as medians over repeated frames. Both tracers (Embree and the
+// height field) render the same frame, mesh and rays, interleaved frame by
+// frame, at the configured array and at a full-panel one, so that their
+// ratio is measured under the same load.
 
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <cstdint>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <string>
@@ -27,7 +33,12 @@ struct BenchOptions {
   std::string config;
   int frames = 30;
   std::string frame_dir;  // empty: the shipped rgbd/kinect2-overhead
+  int full_panel_frames = 5;
 };
+
+// A lens array over the whole 3840 x 2160 panel at 5 mm pitch (issue 12).
+constexpr int kFullPanelLensesX = 138;
+constexpr int kFullPanelLensesY = 78;
 
 std::string describeDirs(ShippedKind kind) {
   std::string out;
@@ -35,6 +46,35 @@ std::string describeDirs(ShippedKind kind) {
     out += (out.empty() ? "" : ", ") + d.string();
   }
   return out.empty() ? "no shipped folder exists" : out;
+}
+
+// The CPU's name as the kernel reports it, for the record beside the figures.
+std::string cpuName() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const size_t colon = line.find(':');
+      return colon == std::string::npos ? line : line.substr(colon + 2);
+    }
+  }
+  return "unknown";
+}
+
+// FNV-1a over the EIA's bytes: equal EIAs print equal checksums.
+uint64_t checksum(const cv::Mat& image) {
+  uint64_t h = 1469598103934665603ull;
+  for (int y = 0; y < image.rows; ++y) {
+    const uint8_t* row = image.ptr<uint8_t>(y);
+    for (size_t x = 0; x < image.cols * image.elemSize(); ++x) {
+      h = (h ^ row[x]) * 1099511628211ull;
+    }
+  }
+  return h;
+}
+
+const char* tracerName(Tracer t) {
+  return t == Tracer::Embree ? "embree" : "heightfield";
 }
 
 double median(std::vector<double> v) {
@@ -85,22 +125,55 @@ int runBench(const BenchOptions& o) {
   frame->camera.color = frame->camera.color.scaled(sx, sy);
 
   ThreadPool pool(cfg.render.threads);
-  FrameRenderer renderer(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool);
   const double z_c = cfg.presets.at(static_cast<size_t>(cfg.start_preset)).depth_mm;
-  cv::Mat eia, points_eia;
-  std::map<std::string, std::vector<double>> stages;
-  std::vector<double> frame_ms;
+
+  // Both tracers on the same frame, interleaved (the order alternates).
+  struct TracerRun {
+    Tracer tracer;
+    std::unique_ptr<FrameRenderer> renderer;
+    std::map<std::string, std::vector<double>> stages;
+    cv::Mat eia;
+  };
+  auto makeRuns = [&](const DisplaySpec& display) {
+    std::array<TracerRun, 2> runs;
+    for (size_t k = 0; k < 2; ++k) {
+      RenderSpec spec = cfg.render;
+      spec.tracer = k == 0 ? Tracer::Embree : Tracer::HeightField;
+      runs[k].tracer = spec.tracer;
+      runs[k].renderer =
+          std::make_unique<FrameRenderer>(display, cfg.mapping, cfg.mesh, spec, pool);
+      // One warm-up frame: first-touch allocation is not what a stream pays.
+      runs[k].renderer->render(*frame, ModelMethod::Polygon, z_c, runs[k].eia);
+    }
+    return runs;
+  };
+  auto timeRuns = [&](std::array<TracerRun, 2>& runs, int frames) {
+    for (int k = 0; k < frames; ++k) {
+      for (size_t i = 0; i < 2; ++i) {
+        TracerRun& run = runs[(i + static_cast<size_t>(k)) % 2];
+        const FrameResult r = run.renderer->render(*frame, ModelMethod::Polygon, z_c, run.eia);
+        run.stages["mapping"].push_back(r.timings.mapping_ms);
+        run.stages["mesh"].push_back(r.timings.mesh_ms);
+        run.stages["build"].push_back(r.timings.build_ms);
+        run.stages["ray_pass"].push_back(r.timings.trace_ms);
+        run.stages["shading"].push_back(r.timings.shade_ms);
+        run.stages["frame"].push_back(r.timings.total_ms);
+      }
+    }
+  };
+  std::array<TracerRun, 2> runs = makeRuns(cfg.display);
+  timeRuns(runs, o.frames);
+  // The configured tracer's run gives the stage lines below.
+  TracerRun& chosen = runs[cfg.render.tracer == Tracer::Embree ? 0 : 1];
+  FrameRenderer& renderer = *chosen.renderer;
+  cv::Mat& eia = chosen.eia;
+  std::map<std::string, std::vector<double>> stages = chosen.stages;
+  stages["bvh_build"] = runs[0].stages["build"];
+  const std::vector<double> frame_ms = chosen.stages["frame"];
+  cv::Mat points_eia;
   size_t triangles = 0, rays = 0;
-  // One warm-up frame: first-touch allocation is not what a stream pays.
-  renderer.render(*frame, ModelMethod::Polygon, z_c, eia);
-  for (int k = 0; k < o.frames; ++k) {
+  {
     const FrameResult r = renderer.render(*frame, ModelMethod::Polygon, z_c, eia);
-    stages["mapping"].push_back(r.timings.mapping_ms);
-    stages["mesh"].push_back(r.timings.mesh_ms);
-    stages["bvh_build"].push_back(r.timings.build_ms);
-    stages["ray_pass"].push_back(r.timings.trace_ms);
-    stages["shading"].push_back(r.timings.shade_ms);
-    frame_ms.push_back(r.timings.total_ms);
     triangles = r.triangles;
     rays = r.render.rays_traced;
   }
@@ -108,12 +181,13 @@ int runBench(const BenchOptions& o) {
     const FrameResult r = renderer.render(*frame, ModelMethod::Points, z_c, points_eia);
     stages["point_cloud_eia"].push_back(r.timings.points_ms + r.timings.mesh_ms);
   }
-  // The same frames with the structure rebuilt every frame instead of
+  // The same frames with Embree's structure rebuilt every frame instead of
   // refitted, for the ratio below.
   std::vector<double> rebuild_ms, rebuild_ray_ms;
   {
-    FrameRenderer rebuilding(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool,
-                             BuildQuality::Low);
+    RenderSpec spec = cfg.render;
+    spec.tracer = Tracer::Embree;
+    FrameRenderer rebuilding(cfg.display, cfg.mapping, cfg.mesh, spec, pool, BuildQuality::Low);
     rebuilding.render(*frame, ModelMethod::Polygon, z_c, points_eia);
     for (int k = 0; k < std::max(3, o.frames / 3); ++k) {
       const FrameResult r = rebuilding.render(*frame, ModelMethod::Polygon, z_c, points_eia);
@@ -129,10 +203,21 @@ int runBench(const BenchOptions& o) {
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
   }
 
+  // The full panel: 138 x 78 lenses at the exact pitch ratio.
+  DisplaySpec full = cfg.display;
+  full.lenses_x = kFullPanelLensesX;
+  full.lenses_y = kFullPanelLensesY;
+  full.pixels_per_lens = 0;
+  full.eia_offset_x_px = full.eia_offset_y_px = -1;
+  std::array<TracerRun, 2> panel_runs = makeRuns(full);
+  timeRuns(panel_runs, std::max(3, o.full_panel_frames));
+
   fmt::print("# frame {}, camera {}\n", dir, camera_file->string());
-  fmt::print("# {} frames, {} threads, EIA {}x{}, {} triangles, {} rays traced of {}\n", o.frames,
-             pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles, rays,
-             static_cast<size_t>(display.eiaWidth()) * display.eiaHeight());
+  fmt::print("# cpu {}\n", cpuName());
+  fmt::print("# {} frames, {} threads, EIA {}x{}, {} triangles, {} rays traced of {}, tracer {}\n",
+             o.frames, pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles,
+             rays, static_cast<size_t>(display.eiaWidth()) * display.eiaHeight(),
+             tracerName(cfg.render.tracer));
   for (const char* name :
        {"mapping", "mesh", "bvh_build", "ray_pass", "shading", "point_cloud_eia", "ciir"}) {
     fmt::print("stage={} median_ms={:.2f}\n", name, median(stages[name]));
@@ -145,6 +230,23 @@ int runBench(const BenchOptions& o) {
       "ratio rays_traced_vs_pixels={:.3f}\n",
       static_cast<double>(rays) /
           static_cast<double>(static_cast<size_t>(display.eiaWidth()) * display.eiaHeight()));
+  auto printRuns = [&](const char* what, std::array<TracerRun, 2>& rs, int frames) {
+    for (TracerRun& run : rs) {
+      fmt::print(
+          "{}tracer={} frames={} mesh_ms={:.2f} build_ms={:.2f} ray_pass_ms={:.2f} "
+          "shading_ms={:.2f} frame_ms={:.2f} eia={}x{} checksum={:016x}\n",
+          what, tracerName(run.tracer), frames, median(run.stages["mesh"]),
+          median(run.stages["build"]), median(run.stages["ray_pass"]),
+          median(run.stages["shading"]), median(run.stages["frame"]), run.eia.cols, run.eia.rows,
+          checksum(run.eia));
+    }
+    fmt::print("{}ratio tracer_vs_embree ray_pass={:.3f} frame={:.3f}\n", what,
+               median(rs[1].stages["ray_pass"]) / median(rs[0].stages["ray_pass"]),
+               median(rs[1].stages["frame"]) / median(rs[0].stages["frame"]));
+  };
+  printRuns("", runs, o.frames);
+  printRuns(fmt::format("full_panel lenses={}x{} ", kFullPanelLensesX, kFullPanelLensesY).c_str(),
+            panel_runs, std::max(3, o.full_panel_frames));
   const double f = median(frame_ms);
   fmt::print("frame_ms={:.2f} fps={:.1f}\n", f, 1000.0 / f);
   return kExitOk;
@@ -164,6 +266,9 @@ Runner addBenchCommand(CLI::App& app) {
                   "Folder holding the Kinect v2 frame (depth_0_mm.png, color_0.png); "
                   "default: the shipped rgbd/kinect2-overhead")
       ->check(CLI::ExistingDirectory);
+  sub->add_option("--full-panel-frames", o->full_panel_frames,
+                  "Frames to time for the full-panel (138 x 78 lenses) EIA, per tracer")
+      ->check(CLI::Range(1, 1000));
   return [o] { return runBench(*o); };
 }
 

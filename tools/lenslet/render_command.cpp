@@ -30,6 +30,7 @@ struct RenderOptions {
   double preset_mm = std::nan("");
   std::string scale;
   std::string pickup;
+  std::string tracer;
   std::string out;
   std::string panel_out;
   std::string mesh_out;
@@ -79,6 +80,11 @@ int runRender(const RenderOptions& o) {
     cfg.render.pickup = Pickup::Orthoscopic;
   } else if (o.pickup == "direct") {
     cfg.render.pickup = Pickup::Direct;
+  }
+  if (o.tracer == "embree") {
+    cfg.render.tracer = Tracer::Embree;
+  } else if (o.tracer == "heightfield") {
+    cfg.render.tracer = Tracer::HeightField;
   }
   const double central_depth = std::isnan(o.preset_mm)
                                    ? cfg.presets.at(static_cast<size_t>(cfg.start_preset)).depth_mm
@@ -187,6 +193,10 @@ Runner addRenderCommand(CLI::App& app) {
       ->check(CLI::IsMember({"fill", "paper"}));
   sub->add_option("--pickup", o->pickup, "Ray model: orthoscopic (default) or direct")
       ->check(CLI::IsMember({"orthoscopic", "direct"}));
+  sub->add_option("--tracer", o->tracer,
+                  "Ray tracer of the polygon model: heightfield (the grid's own, faster) or "
+                  "embree (the reference); default: the configuration's")
+      ->check(CLI::IsMember({"embree", "heightfield"}));
   sub->add_option("--out", o->out, "Output EIA (PNG)")->required();
   sub->add_option("--panel-out", o->panel_out,
                   "Also write the whole panel image with the EIA at "

@@ -1,0 +1,69 @@
+#pragma once
+// A ray tracer made for the grid mesh: the mesh is a height field over the
+// depth image, so its bounding volumes need no build, only a pyramid of
+// boxes over blocks of grid cells, made in one pass per frame. Level 0 holds
+// one box per grid cell (the cell's kept triangles), level k one per
+// 2^k x 2^k block, up to a single box. A packet of 16 rays descends it
+// together, nearest block first, and tests only the two triangles of the
+// cells its rays reach.
+//
+// Same answers as RayScene on the same mesh: the same grid triangles (a
+// triangle the mesh does not keep is never tested, as Embree's filter
+// rejects it), closest hit in [tnear, tfar], Embree's barycentric
+// convention, and a watertight triangle test: each edge's test is computed
+// from that edge's two vertices only, so a ray cannot slip between two
+// triangles that share an edge.
+//
+// The loops are compiled twice, for baseline x86-64 (SSE2) and for AVX2,
+// and the constructor picks one from the CPU's features (as the Kinect v2
+// depth decoder does). Both give bit-identical results: no FMA contraction.
+
+#include <cstdint>
+#include <vector>
+
+#include "pipeline/mesh/grid_mesh.h"
+#include "pipeline/render/packet_tracer.h"
+
+namespace lenslet {
+
+enum class TracerLoops { Auto, Baseline, Avx2 };
+// Whether this build and CPU can run `loops` (Auto and Baseline: always).
+bool tracerLoopsAvailable(TracerLoops loops);
+const char* tracerLoopsName(TracerLoops loops);
+
+class HeightFieldTracer : public PacketTracer {
+ public:
+  // Throws std::invalid_argument when `loops` cannot run here.
+  explicit HeightFieldTracer(TracerLoops loops = TracerLoops::Auto);
+
+  // Builds the pyramid of `mesh` (which must outlive the next tracing calls
+  // and stay unchanged until then).
+  // Runs on: the calling thread.
+  void setMesh(const GridMesh& mesh);
+
+  bool empty() const override { return mesh_ == nullptr || mesh_->kept_count == 0; }
+  void intersect(const RayPacket16& rays, HitPacket16& hits) const override;
+
+  // Baseline or Avx2, never Auto.
+  TracerLoops loops() const { return loops_; }
+  int levels() const { return static_cast<int>(levels_.size()); }
+
+  struct Box {
+    float lo[3];
+    float hi[3];
+  };
+  struct Level {
+    int width = 0, height = 0;  // boxes
+    std::vector<Box> boxes;     // row-major
+  };
+
+ private:
+  void intersectBaseline(const RayPacket16& rays, HitPacket16& hits) const;
+  void intersectAvx2(const RayPacket16& rays, HitPacket16& hits) const;
+
+  TracerLoops loops_ = TracerLoops::Baseline;
+  const GridMesh* mesh_ = nullptr;
+  std::vector<Level> levels_;  // [0] = cells, back() = one box
+};
+
+}  // namespace lenslet

@@ -1,0 +1,232 @@
+// The height-field tracer against Embree on the same meshes and rays:
+// analytic and real frames, the three depth presets, both pickup modes, the
+// polygon and polygon-edge models, and both builds of its loops.
+
+#include <cmath>
+#include <cstdio>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "pipeline/camera/camera_file.h"
+#include "pipeline/camera/frame_io.h"
+#include "pipeline/render/frame_renderer.h"
+#include "pipeline/render/height_field_tracer.h"
+#include "tests/support/synthetic_frames.h"
+
+namespace lenslet {
+namespace {
+
+// What "the same hit" allows. Pixels whose ray goes through a shared edge or
+// vertex may get either triangle (the two tracers test them in a different
+// order, and both accept a ray on the edge); a ray grazing a silhouette may
+// fall either side in float. At most this fraction of the pixels may differ
+// in triangle or hit/miss:
+constexpr double kMaxMismatchFraction = 2e-4;
+// Barycentrics of the same triangle agree to this (absolute):
+constexpr float kBarycentricTolerance = 2e-3f;
+
+struct Comparison {
+  size_t pixels = 0, hits = 0, mismatches = 0, edge_swaps = 0;
+  float max_du = 0;
+};
+
+// Compares two ray passes pixel by pixel; a different triangle whose hit
+// point lies within `point_mm` of the other's is an edge swap (counted as a
+// mismatch too, but reported apart).
+Comparison compare(const std::vector<PixelHit>& a, const std::vector<PixelHit>& b,
+                   const GridMesh& mesh) {
+  Comparison c;
+  c.pixels = a.size();
+  auto point = [&](const PixelHit& h) {
+    const uint32_t* t = &mesh.triangles[3 * static_cast<size_t>(h.prim)];
+    return mesh.vertex(t[0]) * (1.0 - h.u - h.v) + mesh.vertex(t[1]) * h.u +
+           mesh.vertex(t[2]) * h.v;
+  };
+  for (size_t i = 0; i < a.size(); ++i) {
+    const bool ha = a[i].prim != PixelHit::kNoHit, hb = b[i].prim != PixelHit::kNoHit;
+    c.hits += ha ? 1 : 0;
+    if (ha != hb || a[i].prim != b[i].prim) {
+      ++c.mismatches;
+      if (ha && hb && norm(point(a[i]) - point(b[i])) < 0.01) {
+        ++c.edge_swaps;
+      }
+      continue;
+    }
+    if (ha) {
+      c.max_du = std::max({c.max_du, std::abs(a[i].u - b[i].u), std::abs(a[i].v - b[i].v)});
+    }
+  }
+  return c;
+}
+
+size_t droppedTriangles(const GridMesh& mesh) {
+  return mesh.gridTriangleCount() - mesh.triangleCount();
+}
+
+// Renders `frame` with Embree, then traces the same mesh and rays with the
+// height-field tracer in both builds of its loops, and compares every pixel.
+void expectSameHits(const RgbdFrame& frame, const MappingSpec& mapping, const std::string& name) {
+  static ThreadPool pool(2);
+  const double presets[] = {32.0, 43.0, 53.0};
+  const ModelMethod methods[] = {ModelMethod::Polygon, ModelMethod::PolygonEdge};
+  const Pickup pickups[] = {Pickup::Orthoscopic, Pickup::Direct};
+  std::vector<TracerLoops> loops = {TracerLoops::Baseline};
+  if (tracerLoopsAvailable(TracerLoops::Avx2)) {
+    loops.push_back(TracerLoops::Avx2);
+  }
+  for (const Pickup pickup : pickups) {
+    RenderSpec spec;
+    spec.pickup = pickup;
+    spec.tracer = Tracer::Embree;
+    FrameRenderer embree(DisplaySpec{}, mapping, MeshSpec{}, spec, pool);
+    PolygonEiaRenderer own(embree.display(), spec);
+    for (const ModelMethod method : methods) {
+      for (const double z_c : presets) {
+        cv::Mat eia;
+        const FrameResult r = embree.render(frame, method, z_c, eia);
+        ASSERT_TRUE(r.had_depth);
+        const GridMesh& mesh = embree.mesh();
+        // The frames are chosen so that the filter's work is exercised.
+        EXPECT_GT(droppedTriangles(mesh), 100u);
+        std::vector<PixelHit> first;
+        for (const TracerLoops l : loops) {
+          HeightFieldTracer tracer(l);
+          tracer.setMesh(mesh);
+          const EiaRenderStats s = own.trace(tracer, mesh, pool);
+          EXPECT_EQ(s.rays_traced, r.render.rays_traced);
+          const Comparison c = compare(embree.hits(), own.hits(), mesh);
+          const std::string what = name + (pickup == Pickup::Direct ? " direct" : " ortho") +
+                                   (method == ModelMethod::PolygonEdge ? " polygon-edge" : " polygon") +
+                                   " z_c " + std::to_string(z_c) + " " + tracerLoopsName(l);
+          std::printf("%s: %zu hits of %zu pixels, %zu differ (%zu at shared edges), max |du| %.2g\n",
+                      what.c_str(), c.hits, c.pixels, c.mismatches, c.edge_swaps, c.max_du);
+          // Not vacuous: much of the array sees the subject.
+          EXPECT_GT(c.hits, c.pixels / 4) << what;
+          EXPECT_LE(static_cast<double>(c.mismatches),
+                    kMaxMismatchFraction * static_cast<double>(c.pixels))
+              << what;
+          EXPECT_LE(c.max_du, kBarycentricTolerance) << what;
+          // The two builds of the loops agree bit for bit.
+          if (first.empty()) {
+            first = own.hits();
+          } else {
+            size_t differ = 0;
+            for (size_t i = 0; i < first.size(); ++i) {
+              differ += first[i].prim != own.hits()[i].prim || first[i].u != own.hits()[i].u ||
+                        first[i].v != own.hits()[i].v;
+            }
+            EXPECT_EQ(differ, 0u) << what;
+          }
+        }
+      }
+    }
+  }
+}
+
+// A wavy surface with a nearer block in front of it (silhouettes: skins for
+// the polygon model, cuts for polygon-edge) and holes of missing depth.
+RgbdFrame analyticFrame() {
+  RgbdFrame frame = testing::heightFieldFrame(
+      [](double x, double y) { return 1000.0 + 60.0 * std::sin(x / 80.0) * std::cos(y / 70.0); },
+      [](double x, double y) {
+        return cv::Vec3b(static_cast<uint8_t>(128 + 100 * std::sin(x / 9.0)),
+                         static_cast<uint8_t>(128 + 100 * std::cos(y / 11.0)), 90);
+      },
+      testing::kinectLikeDepth());
+  cv::Mat& depth = frame.depth_mm;
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      float& z = depth.at<float>(v, u);
+      if (u > 180 && u < 300 && v > 120 && v < 260) {
+        z -= 250.0f;  // the block
+      }
+      const double du = u - 360.0, dv = v - 300.0;
+      if (du * du + dv * dv < 30.0 * 30.0 || (u * 7 + v * 13) % 97 == 0) {
+        z = 0.0f;  // holes
+      }
+    }
+  }
+  return frame;
+}
+
+TEST(PolygonEiaTracers, HeightFieldGivesEmbreesHitsOnAnAnalyticFrame) {
+  MappingSpec mapping;  // auto anchor, fill scale
+  expectSameHits(analyticFrame(), mapping, "analytic");
+}
+
+TEST(PolygonEiaTracers, HeightFieldGivesEmbreesEiaOnAnAnalyticFrame) {
+  ThreadPool pool(2);
+  const RgbdFrame frame = analyticFrame();
+  for (const Pickup pickup : {Pickup::Orthoscopic, Pickup::Direct}) {
+    RenderSpec a, b;
+    a.pickup = b.pickup = pickup;
+    a.tracer = Tracer::Embree;
+    b.tracer = Tracer::HeightField;
+    FrameRenderer embree(DisplaySpec{}, MappingSpec{}, MeshSpec{}, a, pool);
+    FrameRenderer height(DisplaySpec{}, MappingSpec{}, MeshSpec{}, b, pool);
+    cv::Mat ea, eb;
+    embree.render(frame, ModelMethod::PolygonEdge, 43.0, ea);
+    height.render(frame, ModelMethod::PolygonEdge, 43.0, eb);
+    ASSERT_EQ(ea.size(), eb.size());
+    size_t differ = 0, lit = 0;
+    for (int y = 0; y < ea.rows; ++y) {
+      for (int x = 0; x < ea.cols; ++x) {
+        differ += ea.at<cv::Vec3b>(y, x) != eb.at<cv::Vec3b>(y, x);
+        lit += eb.at<cv::Vec3b>(y, x) != cv::Vec3b(0, 0, 0);
+      }
+    }
+    EXPECT_LE(static_cast<double>(differ), kMaxMismatchFraction * static_cast<double>(ea.total()));
+    EXPECT_GT(lit, ea.total() / 4);
+  }
+}
+
+struct RealFrame {
+  const char* name;
+  const char* camera;
+  const char* depth;
+  double units_per_metre;
+  const char* color;
+};
+
+const RealFrame kFrames[] = {
+    {"kinect2-overhead", "kinect2-overhead.toml", "kinect2-overhead/depth_0_mm.png", 1000,
+     "kinect2-overhead/color_0.png"},
+    {"pcl-milk-carton", "pcl-milk-carton.toml", "pcl-milk-carton/depth_mm.png", 1000,
+     "pcl-milk-carton/color.png"},
+    {"tum-fr3-office", "tum-fr3-office.toml", "tum-fr3-office/depth.png", 5000,
+     "tum-fr3-office/color.png"},
+};
+
+void PrintTo(const RealFrame& f, std::ostream* os) {
+  *os << f.name;
+}
+
+class RealFramesTracers : public ::testing::TestWithParam<RealFrame> {};
+
+TEST_P(RealFramesTracers, HeightFieldGivesEmbreesHits) {
+  const RealFrame& f = GetParam();
+  const std::string data = std::string(LENSLET_TEST_DATA_DIR) + "/rgbd/";
+  auto camera = loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/" + f.camera);
+  ASSERT_TRUE(camera.ok()) << (camera.ok() ? "" : camera.error().message);
+  auto frame = loadRgbdFrame(*camera, data + f.depth, f.units_per_metre, data + f.color);
+  ASSERT_TRUE(frame.ok()) << (frame.ok() ? "" : frame.error().message);
+  MappingSpec mapping;
+  mapping.near_mm = 400;
+  mapping.far_mm = 10000;
+  expectSameHits(*frame, mapping, f.name);
+}
+
+INSTANTIATE_TEST_SUITE_P(SharedData, RealFramesTracers, ::testing::ValuesIn(kFrames),
+                         [](const ::testing::TestParamInfo<RealFrame>& param_info) {
+                           std::string n = param_info.param.name;
+                           for (char& c : n) {
+                             c = c == '-' ? '_' : c;
+                           }
+                           return n;
+                         });
+
+}  // namespace
+}  // namespace lenslet
