@@ -21,7 +21,11 @@ namespace lenslet {
 
 namespace {
 
-constexpr int kLanes = 16;
+constexpr int kPacket = 16;
+// intersect() traces a packet of 16 as four of 4 (one row of the 4 x 4
+// tile each): measured faster than 8 or 16 lanes at once, whose wider
+// footprint makes every lane test more boxes and triangles.
+constexpr int kLanesPerTrace = 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 using Box = HeightFieldTracer::Box;
 using Level = HeightFieldTracer::Level;
@@ -38,6 +42,7 @@ inline float fmax(float a, float b) {
   return a > b ? a : b;
 }
 
+template <int kLanes>
 struct Lanes {
   alignas(64) float ox[kLanes], oy[kLanes], oz[kLanes];
   alignas(64) float dx[kLanes], dy[kLanes], dz[kLanes];
@@ -60,7 +65,8 @@ inline float safeInverse(float d) {
 
 // Per-lane entry distance of the rays into `b` (+inf for lanes that miss it
 // within [tnear, tfar]); returns the smallest over the lanes.
-[[gnu::always_inline]] inline float slab(const Lanes& r, const Box& b, float* entry) {
+template <int kLanes>
+[[gnu::always_inline]] inline float slab(const Lanes<kLanes>& r, const Box& b, float* entry) {
   float best = kInf;
   for (int k = 0; k < kLanes; ++k) {
     const float x0 = (b.lo[0] - r.ox[k]) * r.ix[k], x1 = (b.hi[0] - r.ox[k]) * r.ix[k];
@@ -80,7 +86,8 @@ inline float safeInverse(float d) {
 // Edge functions: w0 = d . (B x C), w1 = d . (C x A), w2 = d . (A x B) with
 // A, B, C the vertices relative to the ray origin; a hit has all three of
 // one sign. A shared edge gives its two triangles exactly opposite values.
-[[gnu::always_inline]] inline void triangle(Lanes& r, const float* p0, const float* p1,
+template <int kLanes>
+[[gnu::always_inline]] inline void triangle(Lanes<kLanes>& r, const float* p0, const float* p1,
                                             const float* p2, uint32_t prim) {
   for (int k = 0; k < kLanes; ++k) {
     const float ax = p0[0] - r.ox[k], ay = p0[1] - r.oy[k], az = p0[2] - r.oz[k];
@@ -108,7 +115,8 @@ inline float safeInverse(float d) {
   }
 }
 
-[[gnu::always_inline]] inline float largestFar(const Lanes& r) {
+template <int kLanes>
+[[gnu::always_inline]] inline float largestFar(const Lanes<kLanes>& r) {
   float m = -kInf;
   for (int k = 0; k < kLanes; ++k) {
     m = fmax(m, r.live[k] != 0 ? r.tfar[k] : -kInf);
@@ -134,23 +142,24 @@ inline void sortCandidates(Candidate* c, int n) {
   }
 }
 
-[[gnu::always_inline]] inline void traceLoops(const std::vector<Level>& levels,
+template <int kLanes>
+[[gnu::always_inline]] inline void traceLanes(const std::vector<Level>& levels,
                                               const GridMesh& mesh, const RayPacket16& rays,
-                                              HitPacket16& hits) {
-  Lanes r;
+                                              HitPacket16& hits, int first) {
+  Lanes<kLanes> r;
   bool any = false;
   for (int k = 0; k < kLanes; ++k) {
-    const bool live = rays.valid[k] != 0;
+    const bool live = rays.valid[first + k] != 0;
     any = any || live;
     r.live[k] = live ? -1 : 0;
-    r.ox[k] = live ? rays.org_x[k] : 0.0f;
-    r.oy[k] = live ? rays.org_y[k] : 0.0f;
-    r.oz[k] = live ? rays.org_z[k] : 0.0f;
-    r.dx[k] = live ? rays.dir_x[k] : 0.0f;
-    r.dy[k] = live ? rays.dir_y[k] : 0.0f;
-    r.dz[k] = live ? rays.dir_z[k] : 1.0f;
-    r.tnear[k] = live ? rays.tnear[k] : 1.0f;
-    r.tfar[k] = live ? rays.tfar[k] : 0.0f;
+    r.ox[k] = live ? rays.org_x[first + k] : 0.0f;
+    r.oy[k] = live ? rays.org_y[first + k] : 0.0f;
+    r.oz[k] = live ? rays.org_z[first + k] : 0.0f;
+    r.dx[k] = live ? rays.dir_x[first + k] : 0.0f;
+    r.dy[k] = live ? rays.dir_y[first + k] : 0.0f;
+    r.dz[k] = live ? rays.dir_z[first + k] : 1.0f;
+    r.tnear[k] = live ? rays.tnear[first + k] : 1.0f;
+    r.tfar[k] = live ? rays.tfar[first + k] : 0.0f;
     r.ix[k] = safeInverse(r.dx[k]);
     r.iy[k] = safeInverse(r.dy[k]);
     r.iz[k] = safeInverse(r.dz[k]);
@@ -218,10 +227,19 @@ inline void sortCandidates(Candidate* c, int n) {
   }
   for (int k = 0; k < kLanes; ++k) {
     const bool hit = r.hit[k] != 0;
-    hits.t[k] = hit ? r.tfar[k] : kInf;
-    hits.prim[k] = hit ? r.prim[k] : 0;
-    hits.u[k] = hit ? r.u[k] : 0.0f;
-    hits.v[k] = hit ? r.v[k] : 0.0f;
+    hits.t[first + k] = hit ? r.tfar[k] : kInf;
+    hits.prim[first + k] = hit ? r.prim[k] : 0;
+    hits.u[first + k] = hit ? r.u[k] : 0.0f;
+    hits.v[first + k] = hit ? r.v[k] : 0.0f;
+  }
+}
+
+template <int kLanes>
+[[gnu::always_inline]] inline void traceLoops(const std::vector<Level>& levels,
+                                              const GridMesh& mesh, const RayPacket16& rays,
+                                              HitPacket16& hits) {
+  for (int first = 0; first < kPacket; first += kLanes) {
+    traceLanes<kLanes>(levels, mesh, rays, hits, first);
   }
 }
 
@@ -238,6 +256,292 @@ void extend(Box& b, const float* p) {
   for (int a = 0; a < 3; ++a) {
     b.lo[a] = std::min(b.lo[a], p[a]);
     b.hi[a] = std::max(b.hi[a], p[a]);
+  }
+}
+
+// One ray of a lens.
+struct Ray1 {
+  float ox, oy, oz, dx, dy, dz, tnear;
+};
+
+// triangle() for one ray, with the same arithmetic in the same order (so the
+// same bits): closest hit below `best` updates best, u, v.
+[[gnu::always_inline]] inline bool triangle1(const Ray1& r, const float* p0, const float* p1,
+                                             const float* p2, float& best, float& u, float& v) {
+  const float ax = p0[0] - r.ox, ay = p0[1] - r.oy, az = p0[2] - r.oz;
+  const float bx = p1[0] - r.ox, by = p1[1] - r.oy, bz = p1[2] - r.oz;
+  const float cx = p2[0] - r.ox, cy = p2[1] - r.oy, cz = p2[2] - r.oz;
+  const float bcx = by * cz - bz * cy, bcy = bz * cx - bx * cz, bcz = bx * cy - by * cx;
+  const float cax = cy * az - cz * ay, cay = cz * ax - cx * az, caz = cx * ay - cy * ax;
+  const float abx = ay * bz - az * by, aby = az * bx - ax * bz, abz = ax * by - ay * bx;
+  const float w0 = r.dx * bcx + r.dy * bcy + r.dz * bcz;
+  const float w1 = r.dx * cax + r.dy * cay + r.dz * caz;
+  const float w2 = r.dx * abx + r.dy * aby + r.dz * abz;
+  const float den = w0 + w1 + w2;
+  const float vol = ax * bcx + ay * bcy + az * bcz;
+  const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
+  const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
+  const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
+  const float t = vol * inv;
+  if ((pos || neg) && den != 0.0f && t >= r.tnear && t < best) {
+    best = t;
+    u = w1 * inv;
+    v = w2 * inv;
+    return true;
+  }
+  return false;
+}
+
+// Nearer than this to the lens plane (mm), a point's projection through the
+// lens centre is taken as unbounded (the whole lens may see it).
+constexpr float kMinProjectedZ = 0.5f;
+// Pixels (EIA pixel units) added around a projected rectangle: far above the
+// float rounding of rays and projections (about 1e-3 px).
+constexpr float kRectMargin = 0.05f;
+
+struct PixelRect {
+  int x0, y0, x1, y1;  // inclusive
+  bool empty() const { return x0 > x1 || y0 > y1; }
+};
+
+inline int floorToInt(float v) {
+  return static_cast<int>(std::floor(std::clamp(v, -1e7f, 1e7f)));
+}
+inline int ceilToInt(float v) {
+  return static_cast<int>(std::ceil(std::clamp(v, -1e7f, 1e7f)));
+}
+
+inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, const PixelRect& to) {
+  return PixelRect{std::max(to.x0, ceilToInt(px_lo - kRectMargin)),
+                   std::max(to.y0, ceilToInt(py_lo - kRectMargin)),
+                   std::min(to.x1, floorToInt(px_hi + kRectMargin)),
+                   std::min(to.y1, floorToInt(py_hi + kRectMargin))};
+}
+
+[[gnu::always_inline]] inline void rasterLens(const std::vector<Level>& levels,
+                                              const GridMesh& mesh, const float* inv_z,
+                                              const float* x_z, const float* y_z,
+                                              const LensRays& rays, LensHits& hits) {
+  const int lw = rays.width, lh = rays.height;
+  const size_t n = static_cast<size_t>(lw) * static_cast<size_t>(lh);
+  hits.resize(n);
+  // The rectangle of pixels that have a ray at all (lens-local).
+  PixelRect live{lw, lh, -1, -1};
+  for (int y = 0; y < lh; ++y) {
+    for (int x = 0; x < lw; ++x) {
+      if (rays.valid[static_cast<size_t>(y) * lw + x] != 0) {
+        live.x0 = std::min(live.x0, x);
+        live.x1 = std::max(live.x1, x);
+        live.y0 = std::min(live.y0, y);
+        live.y1 = std::max(live.y1, y);
+      }
+    }
+  }
+  if (live.empty()) {
+    return;
+  }
+  // hits.t holds the ray's tfar until it is hit, then the closest hit.
+  thread_local std::vector<uint8_t> hit;
+  hit.assign(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    hits.t[i] = rays.valid[i] != 0 ? rays.tfar[i] : -kInf;
+  }
+  // Pixel coordinates of the projection of (x, y, z) through the lens centre:
+  // px = ax + bx (cx - x) / z, py = ay + by (cy - y) / z.
+  const float cx = static_cast<float>(rays.cx), cy = static_cast<float>(rays.cy);
+  // Lens-local pixel coordinates (0 at the lens's first pixel), so that the
+  // edge functions below stay small numbers.
+  const float ax = static_cast<float>(rays.px_scale * rays.cx + rays.px_offset - rays.x0);
+  const float bx = static_cast<float>(rays.px_scale * rays.gap);
+  const float ay = static_cast<float>(rays.py_scale * rays.cy + rays.py_offset - rays.y0);
+  const float by = static_cast<float>(rays.py_scale * rays.gap);
+
+  const float* pos = mesh.positions.data();
+  const uint8_t* kept = mesh.triangle_kept.data();
+  const int w = mesh.width;
+  const int cells_x = levels[0].width;
+  struct Entry {
+    int level, x, y;
+  };
+  Entry stack[4 * 32];
+  int sp = 0;
+  stack[sp++] = {static_cast<int>(levels.size()) - 1, 0, 0};
+
+  // The lens's rays have slopes |dx / dz| <= slope_x, |dy / dz| <= slope_y,
+  // so at height z they are within |z| slope of the lens centre: a box
+  // laterally `d` away from it is reached only where |z| >= d / slope.
+  const double qx_first = (rays.x0 - rays.px_offset) / rays.px_scale;
+  const double qx_last = (rays.x0 + lw - 1 - rays.px_offset) / rays.px_scale;
+  const double qy_first = (rays.y0 - rays.py_offset) / rays.py_scale;
+  const double qy_last = (rays.y0 + lh - 1 - rays.py_offset) / rays.py_scale;
+  const float slope_x = static_cast<float>(
+      1.001 * std::max(std::abs(rays.cx - qx_first), std::abs(rays.cx - qx_last)) / rays.gap +
+      1e-6);
+  const float slope_y = static_cast<float>(
+      1.001 * std::max(std::abs(rays.cy - qy_first), std::abs(rays.cy - qy_last)) / rays.gap +
+      1e-6);
+  // Pixels whose rays may pass through the box [lo, hi]: the bounding
+  // rectangle of its projection through the lens centre, taken over the
+  // parts of it the rays can reach on either side of the lens plane.
+  auto boxRect = [&](const float* lo, const float* hi) {
+    const float dx = std::max({0.0f, lo[0] - cx, cx - hi[0]});
+    const float dy = std::max({0.0f, lo[1] - cy, cy - hi[1]});
+    const float reach = std::max({kMinProjectedZ, dx / slope_x, dy / slope_y});
+    PixelRect out{live.x1 + 1, live.y1 + 1, live.x0 - 1, live.y0 - 1};  // empty
+    const float dx0 = bx * (cx - lo[0]), dx1 = bx * (cx - hi[0]);
+    const float dy0 = by * (cy - lo[1]), dy1 = by * (cy - hi[1]);
+    auto add = [&](float za, float zb) {
+      const float i0 = 1.0f / za, i1 = 1.0f / zb;
+      const float qx[4] = {dx0 * i0, dx0 * i1, dx1 * i0, dx1 * i1};
+      const float qy[4] = {dy0 * i0, dy0 * i1, dy1 * i0, dy1 * i1};
+      const PixelRect r = clipRect(ax + std::min({qx[0], qx[1], qx[2], qx[3]}),
+                                   ax + std::max({qx[0], qx[1], qx[2], qx[3]}),
+                                   ay + std::min({qy[0], qy[1], qy[2], qy[3]}),
+                                   ay + std::max({qy[0], qy[1], qy[2], qy[3]}), live);
+      if (!r.empty()) {
+        out = out.empty() ? r
+                          : PixelRect{std::min(out.x0, r.x0), std::min(out.y0, r.y0),
+                                      std::max(out.x1, r.x1), std::max(out.y1, r.y1)};
+      }
+    };
+    if (dx <= 0.0f && dy <= 0.0f && lo[2] < kMinProjectedZ && hi[2] > -kMinProjectedZ) {
+      return live;  // reaches the lens plane above the lens centre: unbounded
+    }
+    if (hi[2] >= reach) {
+      add(std::max(lo[2], reach), hi[2]);
+    }
+    if (lo[2] <= -reach) {
+      add(lo[2], std::min(hi[2], -reach));
+    }
+    return out;
+  };
+
+  // Tests the pixels of `r` that lie inside the projected triangle (qa, qb,
+  // qc) or within kRectMargin of it: the 2D edge functions only skip pixels
+  // whose ray cannot hit it; the 3D test decides.
+  auto testPixels = [&](const PixelRect& r, bool bounded, const float* q, const int* corner,
+                        const float* p0, const float* p1, const float* p2, uint32_t prim) {
+    const float qax = q[2 * corner[0]], qay = q[2 * corner[0] + 1];
+    const float qbx = q[2 * corner[1]], qby = q[2 * corner[1] + 1];
+    const float qcx = q[2 * corner[2]], qcy = q[2 * corner[2] + 1];
+    const float area = (qbx - qax) * (qcy - qay) - (qby - qay) * (qcx - qax);
+    // Edge i from vertex i to vertex i + 1: inside where A px + B py + C >= 0.
+    float ea[3] = {0, 0, 0}, eb[3] = {0, 0, 0}, ec[3] = {1, 1, 1};
+    if (bounded && std::abs(area) > 1e-3f) {
+      const float s = area > 0.0f ? 1.0f : -1.0f;
+      const float vx[3] = {qax, qbx, qcx}, vy[3] = {qay, qby, qcy};
+      for (int i = 0; i < 3; ++i) {
+        const float dx = vx[(i + 1) % 3] - vx[i], dy = vy[(i + 1) % 3] - vy[i];
+        ea[i] = -s * dy;
+        eb[i] = s * dx;
+        ec[i] = s * (dy * vx[i] - dx * vy[i]) + kRectMargin * (std::abs(dx) + std::abs(dy));
+      }
+    }
+    for (int py = r.y0; py <= r.y1; ++py) {
+      const size_t row = static_cast<size_t>(py) * lw;
+      const float fy = static_cast<float>(py);
+      for (int px = r.x0; px <= r.x1; ++px) {
+        const float fx = static_cast<float>(px);
+        const size_t i = row + static_cast<size_t>(px);
+        if (rays.valid[i] == 0 || ea[0] * fx + eb[0] * fy + ec[0] < 0.0f ||
+            ea[1] * fx + eb[1] * fy + ec[1] < 0.0f || ea[2] * fx + eb[2] * fy + ec[2] < 0.0f) {
+          continue;
+        }
+        const Ray1 ray{rays.org_x[i], rays.org_y[i], rays.org_z[i], rays.dir_x[i],
+                       rays.dir_y[i], rays.dir_z[i], rays.tnear[i]};
+        if (triangle1(ray, p0, p1, p2, hits.t[i], hits.u[i], hits.v[i])) {
+          hits.prim[i] = prim;
+          hit[i] = 1;
+        }
+      }
+    }
+  };
+
+  while (sp > 0) {
+    const Entry e = stack[--sp];
+    if (e.level > 0) {
+      const Level& level = levels[static_cast<size_t>(e.level)];
+      const Box& b = level.boxes[static_cast<size_t>(e.y) * level.width + e.x];
+      if (isEmpty(b)) {
+        continue;
+      }
+      const PixelRect r = boxRect(b.lo, b.hi);
+      if (r.empty()) {
+        continue;
+      }
+      const Level& child = levels[static_cast<size_t>(e.level - 1)];
+      const int x_end = std::min(2 * e.x + 2, child.width);
+      const int y_end = std::min(2 * e.y + 2, child.height);
+      for (int y = 2 * e.y; y < y_end; ++y) {
+        for (int x = 2 * e.x; x < x_end; ++x) {
+          stack[sp++] = {e.level - 1, x, y};
+        }
+      }
+      continue;
+    }
+    const int cell = e.y * cells_x + e.x;
+    const uint32_t t0 = 2u * static_cast<uint32_t>(cell);
+    const bool k0 = kept[t0] != 0, k1 = kept[t0 + 1] != 0;
+    if (!k0 && !k1) {
+      continue;
+    }
+    // V1 = (u, v), V2 = (u+1, v), V3 = (u+1, v+1), V4 = (u, v+1).
+    const int vi[4] = {e.y * w + e.x, e.y * w + e.x + 1, (e.y + 1) * w + e.x + 1,
+                       (e.y + 1) * w + e.x};
+    float qx[4], qy[4], q[8];
+    bool bounded = true;
+    float z_sign = 0.0f;
+    for (int k = 0; k < 4; ++k) {
+      const float z = pos[3 * vi[k] + 2];
+      bounded = bounded && std::abs(z) > kMinProjectedZ;
+      z_sign += z > 0.0f ? 1.0f : -1.0f;
+      qx[k] = ax + bx * (cx * inv_z[vi[k]] - x_z[vi[k]]);
+      qy[k] = ay + by * (cy * inv_z[vi[k]] - y_z[vi[k]]);
+      q[2 * k] = qx[k];
+      q[2 * k + 1] = qy[k];
+    }
+    // Vertices on both sides of the lens plane: unbounded projection.
+    bounded = bounded && std::abs(z_sign) == 4.0f;
+    const float* p1 = pos + 3 * vi[0];
+    const float* p2 = pos + 3 * vi[1];
+    const float* p3 = pos + 3 * vi[2];
+    const float* p4 = pos + 3 * vi[3];
+    auto triangleBoxRect = [&](const float* a, const float* b, const float* c) {
+      const float lo[3] = {std::min({a[0], b[0], c[0]}), std::min({a[1], b[1], c[1]}),
+                           std::min({a[2], b[2], c[2]})};
+      const float hi[3] = {std::max({a[0], b[0], c[0]}), std::max({a[1], b[1], c[1]}),
+                           std::max({a[2], b[2], c[2]})};
+      return boxRect(lo, hi);
+    };
+    if (k0) {  // (V1, V2, V4)
+      const PixelRect r = bounded ? clipRect(std::min({qx[0], qx[1], qx[3]}),
+                                             std::max({qx[0], qx[1], qx[3]}),
+                                             std::min({qy[0], qy[1], qy[3]}),
+                                             std::max({qy[0], qy[1], qy[3]}), live)
+                                  : triangleBoxRect(p1, p2, p4);
+      if (!r.empty()) {
+        static constexpr int kCorners[3] = {0, 1, 3};
+        testPixels(r, bounded, q, kCorners, p1, p2, p4, t0);
+      }
+    }
+    if (k1) {  // (V2, V3, V4)
+      const PixelRect r = bounded ? clipRect(std::min({qx[1], qx[2], qx[3]}),
+                                             std::max({qx[1], qx[2], qx[3]}),
+                                             std::min({qy[1], qy[2], qy[3]}),
+                                             std::max({qy[1], qy[2], qy[3]}), live)
+                                  : triangleBoxRect(p2, p3, p4);
+      if (!r.empty()) {
+        static constexpr int kCorners[3] = {1, 2, 3};
+        testPixels(r, bounded, q, kCorners, p2, p3, p4, t0 + 1);
+      }
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (hit[i] == 0) {
+      hits.t[i] = kInf;
+      hits.prim[i] = 0;
+      hits.u[i] = hits.v[i] = 0.0f;
+    }
   }
 }
 
@@ -296,6 +600,18 @@ void HeightFieldTracer::setMesh(const GridMesh& mesh) {
     levels_[l].width = static_cast<int>(lw);
     levels_[l].height = static_cast<int>(lh);
     levels_[l].boxes.resize(lw * lh);
+  }
+  // Projections through a lens centre need 1 / z, x / z, y / z per vertex.
+  const size_t vertices = mesh.vertexCount();
+  inv_z_.resize(vertices);
+  x_z_.resize(vertices);
+  y_z_.resize(vertices);
+  for (size_t i = 0; i < vertices; ++i) {
+    const float* p = mesh.positions.data() + 3 * i;
+    const float iz = 1.0f / (p[2] != 0.0f ? p[2] : 1.0f);
+    inv_z_[i] = iz;
+    x_z_[i] = p[0] * iz;
+    y_z_[i] = p[1] * iz;
   }
   // Level 0: each cell's kept triangles, padded.
   const float* pos = mesh.positions.data();
@@ -361,7 +677,7 @@ void HeightFieldTracer::setMesh(const GridMesh& mesh) {
 
 void HeightFieldTracer::intersect(const RayPacket16& rays, HitPacket16& hits) const {
   if (empty()) {
-    for (int k = 0; k < kLanes; ++k) {
+    for (int k = 0; k < kPacket; ++k) {
       hits.t[k] = kInf;
       hits.prim[k] = 0;
       hits.u[k] = hits.v[k] = 0.0f;
@@ -376,17 +692,44 @@ void HeightFieldTracer::intersect(const RayPacket16& rays, HitPacket16& hits) co
 }
 
 void HeightFieldTracer::intersectBaseline(const RayPacket16& rays, HitPacket16& hits) const {
-  traceLoops(levels_, *mesh_, rays, hits);
+  traceLoops<kLanesPerTrace>(levels_, *mesh_, rays, hits);
 }
+
+void HeightFieldTracer::intersectLens(const LensRays& rays, LensHits& hits) const {
+  if (empty()) {
+    hits.resize(static_cast<size_t>(rays.width) * static_cast<size_t>(rays.height));
+    return;
+  }
+  if (loops_ == TracerLoops::Avx2) {
+    intersectLensAvx2(rays, hits);
+  } else {
+    intersectLensBaseline(rays, hits);
+  }
+}
+
+void HeightFieldTracer::intersectLensBaseline(const LensRays& rays, LensHits& hits) const {
+  rasterLens(levels_, *mesh_, inv_z_.data(), x_z_.data(), y_z_.data(), rays, hits);
+}
+
+#if LENSLET_TRACER_HAS_AVX2
+LENSLET_TARGET_AVX2 void HeightFieldTracer::intersectLensAvx2(const LensRays& rays,
+                                                              LensHits& hits) const {
+  rasterLens(levels_, *mesh_, inv_z_.data(), x_z_.data(), y_z_.data(), rays, hits);
+}
+#else
+void HeightFieldTracer::intersectLensAvx2(const LensRays& rays, LensHits& hits) const {
+  rasterLens(levels_, *mesh_, inv_z_.data(), x_z_.data(), y_z_.data(), rays, hits);
+}
+#endif
 
 #if LENSLET_TRACER_HAS_AVX2
 LENSLET_TARGET_AVX2 void HeightFieldTracer::intersectAvx2(const RayPacket16& rays,
                                                           HitPacket16& hits) const {
-  traceLoops(levels_, *mesh_, rays, hits);
+  traceLoops<kLanesPerTrace>(levels_, *mesh_, rays, hits);
 }
 #else
 void HeightFieldTracer::intersectAvx2(const RayPacket16& rays, HitPacket16& hits) const {
-  traceLoops(levels_, *mesh_, rays, hits);
+  traceLoops<kLanesPerTrace>(levels_, *mesh_, rays, hits);
 }
 #endif
 

@@ -3,9 +3,19 @@
 // depth image, so its bounding volumes need no build, only a pyramid of
 // boxes over blocks of grid cells, made in one pass per frame. Level 0 holds
 // one box per grid cell (the cell's kept triangles), level k one per
-// 2^k x 2^k block, up to a single box. A packet of 16 rays descends it
-// together, nearest block first, and tests only the two triangles of the
-// cells its rays reach.
+// 2^k x 2^k block, up to a single box.
+//
+// Two ways to use it:
+// - intersect(): a packet of rays descends the pyramid together, nearest
+//   block first, and tests only the two triangles of the cells it reaches.
+// - intersectLens(): all rays of an elemental image pass through one lens
+//   centre c, so a box or triangle can be projected through c onto the
+//   panel, and only the pixels inside that projection's bounding rectangle
+//   (with a margin for float rounding) can hit it. The pyramid is walked
+//   once per lens, each block culled against the lens's pixels, and each
+//   kept triangle of a reached cell is tested against the few pixels under
+//   its projection, with the same ray-triangle test as the packets. Rays
+//   that miss everything cost nothing. This is what the renderer uses.
 //
 // Same answers as RayScene on the same mesh: the same grid triangles (a
 // triangle the mesh does not keep is never tested, as Embree's filter
@@ -43,6 +53,7 @@ class HeightFieldTracer : public PacketTracer {
 
   bool empty() const override { return mesh_ == nullptr || mesh_->kept_count == 0; }
   void intersect(const RayPacket16& rays, HitPacket16& hits) const override;
+  void intersectLens(const LensRays& rays, LensHits& hits) const override;
 
   // Baseline or Avx2, never Auto.
   TracerLoops loops() const { return loops_; }
@@ -60,10 +71,14 @@ class HeightFieldTracer : public PacketTracer {
  private:
   void intersectBaseline(const RayPacket16& rays, HitPacket16& hits) const;
   void intersectAvx2(const RayPacket16& rays, HitPacket16& hits) const;
+  void intersectLensBaseline(const LensRays& rays, LensHits& hits) const;
+  void intersectLensAvx2(const LensRays& rays, LensHits& hits) const;
 
   TracerLoops loops_ = TracerLoops::Baseline;
   const GridMesh* mesh_ = nullptr;
   std::vector<Level> levels_;  // [0] = cells, back() = one box
+  // Per vertex: 1 / z, x / z and y / z, for projections through a lens.
+  std::vector<float> inv_z_, x_z_, y_z_;
 };
 
 }  // namespace lenslet

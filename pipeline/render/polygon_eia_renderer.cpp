@@ -105,67 +105,74 @@ void PolygonEiaRenderer::traceLens(LensIndex lens, const PacketTracer& scene, co
   const double front_z = bounds.hi.z + 1.0;
   const int width = display_.eiaWidth();
 
-  RayPacket16 packet;
-  HitPacket16 hit;
-  size_t index[16];
-  for (int by = rows.begin; by < rows.end; by += 4) {
-    for (int bx = cols.begin; bx < cols.end; bx += 4) {
-      int active = 0;
-      for (int k = 0; k < 16; ++k) {
-        const int x = bx + (k & 3);
-        const int y = by + (k >> 2);
-        packet.valid[k] = 0;
-        if (x >= cols.end || y >= rows.end) {
-          continue;
-        }
-        index[k] = static_cast<size_t>(y) * width + x;
-        hits_[index[k]] = PixelHit{};
-        if (!have_scene) {
-          continue;
-        }
-        const Vec3 q = display_.pixelCenter({x, y});
-        const Vec3 d = normalized(c - q);
-        Vec3 o;
-        Vec3 dir;
-        if (orthoscopic) {
-          // L(t) = c + t d; start where z = front_z and trace back along -d,
-          // so the first hit is the surface nearest the viewer.
-          o = c + d * (front_z / d.z);
-          dir = -d;
-        } else {
-          o = c;
-          dir = d;
-        }
-        // Rays that cannot reach the model's bounds are not traced at all.
-        double t_in = 0.0, t_out = 1e30;
-        if (!lineHitsBox(o, dir, bounds, t_in, t_out)) {
-          continue;
-        }
-        packet.valid[k] = -1;
-        packet.org_x[k] = static_cast<float>(o.x);
-        packet.org_y[k] = static_cast<float>(o.y);
-        packet.org_z[k] = static_cast<float>(o.z);
-        packet.dir_x[k] = static_cast<float>(dir.x);
-        packet.dir_y[k] = static_cast<float>(dir.y);
-        packet.dir_z[k] = static_cast<float>(dir.z);
-        // Only the stretch inside the model's box can hit (1 mm of slack
-        // for float rounding); a short segment lets Embree cull more nodes.
-        packet.tnear[k] = static_cast<float>(std::max(0.0, t_in - 1.0));
-        packet.tfar[k] = static_cast<float>(t_out + 1.0);
-        ++active;
-      }
-      if (active == 0) {
+  // Reused by each pool thread from lens to lens.
+  thread_local LensRays rays;
+  thread_local LensHits found;
+  rays.cx = c.x;
+  rays.cy = c.y;
+  rays.gap = display_.gap();
+  rays.px_scale = 1.0 / display_.pixelPitch();
+  rays.px_offset = display_.pixelCoordX(0.0);
+  rays.py_scale = -1.0 / display_.pixelPitch();
+  rays.py_offset = display_.pixelCoordY(0.0);
+  rays.x0 = cols.begin;
+  rays.y0 = rows.begin;
+  rays.resize(cols.size(), rows.size());
+  size_t active = 0;
+  for (int y = rows.begin; y < rows.end; ++y) {
+    for (int x = cols.begin; x < cols.end; ++x) {
+      hits_[static_cast<size_t>(y) * width + x] = PixelHit{};
+      if (!have_scene) {
         continue;
       }
-      stats.rays_traced += static_cast<size_t>(active);
-      scene.intersect(packet, hit);
-      for (int k = 0; k < 16; ++k) {
-        if (packet.valid[k] == 0 || !(hit.t[k] < kInf)) {
-          continue;
-        }
-        ++stats.hits;
-        hits_[index[k]] = PixelHit{hit.prim[k], hit.u[k], hit.v[k]};
+      const size_t i = static_cast<size_t>(y - rows.begin) * static_cast<size_t>(cols.size()) +
+                       static_cast<size_t>(x - cols.begin);
+      const Vec3 q = display_.pixelCenter({x, y});
+      const Vec3 d = normalized(c - q);
+      Vec3 o;
+      Vec3 dir;
+      if (orthoscopic) {
+        // L(t) = c + t d; start where z = front_z and trace back along -d,
+        // so the first hit is the surface nearest the viewer.
+        o = c + d * (front_z / d.z);
+        dir = -d;
+      } else {
+        o = c;
+        dir = d;
       }
+      // Rays that cannot reach the model's bounds are not traced at all.
+      double t_in = 0.0, t_out = 1e30;
+      if (!lineHitsBox(o, dir, bounds, t_in, t_out)) {
+        continue;
+      }
+      rays.valid[i] = -1;
+      rays.org_x[i] = static_cast<float>(o.x);
+      rays.org_y[i] = static_cast<float>(o.y);
+      rays.org_z[i] = static_cast<float>(o.z);
+      rays.dir_x[i] = static_cast<float>(dir.x);
+      rays.dir_y[i] = static_cast<float>(dir.y);
+      rays.dir_z[i] = static_cast<float>(dir.z);
+      // Only the stretch inside the model's box can hit (1 mm of slack
+      // for float rounding); a short segment lets Embree cull more nodes.
+      rays.tnear[i] = static_cast<float>(std::max(0.0, t_in - 1.0));
+      rays.tfar[i] = static_cast<float>(t_out + 1.0);
+      ++active;
+    }
+  }
+  if (active == 0) {
+    return;
+  }
+  stats.rays_traced += active;
+  scene.intersectLens(rays, found);
+  for (int y = rows.begin; y < rows.end; ++y) {
+    for (int x = cols.begin; x < cols.end; ++x) {
+      const size_t i = static_cast<size_t>(y - rows.begin) * static_cast<size_t>(cols.size()) +
+                       static_cast<size_t>(x - cols.begin);
+      if (rays.valid[i] == 0 || !(found.t[i] < kInf)) {
+        continue;
+      }
+      ++stats.hits;
+      hits_[static_cast<size_t>(y) * width + x] = PixelHit{found.prim[i], found.u[i], found.v[i]};
     }
   }
 }
