@@ -72,8 +72,8 @@ class FrameRenderer {
   MeshSpec mesh_spec_;
   RenderSpec render_spec_;
   ThreadPool& pool_;
-  RayScene scene_;             // Embree: Tracer::Embree
-  HeightFieldTracer height_;   // Tracer::HeightField
+  RayScene scene_;            // Embree: Tracer::Embree
+  HeightFieldTracer height_;  // Tracer::HeightField
   PolygonEiaRenderer polygon_;
   PointCloudEiaRenderer points_;
   std::unique_ptr<DepthRayTable> rays_;

@@ -72,8 +72,7 @@ template <int kLanes>
     const float x0 = (b.lo[0] - r.ox[k]) * r.ix[k], x1 = (b.hi[0] - r.ox[k]) * r.ix[k];
     const float y0 = (b.lo[1] - r.oy[k]) * r.iy[k], y1 = (b.hi[1] - r.oy[k]) * r.iy[k];
     const float z0 = (b.lo[2] - r.oz[k]) * r.iz[k], z1 = (b.hi[2] - r.oz[k]) * r.iz[k];
-    const float tmin =
-        fmax(fmax(fmin(x0, x1), fmin(y0, y1)), fmax(fmin(z0, z1), r.tnear[k]));
+    const float tmin = fmax(fmax(fmin(x0, x1), fmin(y0, y1)), fmax(fmin(z0, z1), r.tnear[k]));
     const float tmax = fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmin(fmax(z0, z1), r.tfar[k]));
     const bool in = r.live[k] != 0 && tmin <= tmax;
     entry[k] = in ? tmin : kInf;
@@ -319,8 +318,7 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
 }
 
 [[gnu::always_inline]] inline void rasterLens(const std::vector<Level>& levels,
-                                              const GridMesh& mesh, const float* inv_z,
-                                              const float* x_z, const float* y_z,
+                                              const GridMesh& mesh, const float* projective,
                                               const LensRays& rays, LensHits& hits) {
   const int lw = rays.width, lh = rays.height;
   const size_t n = static_cast<size_t>(lw) * static_cast<size_t>(lh);
@@ -457,18 +455,62 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
     }
   };
 
+  // The cell (x, y)'s triangles, its corners V1..V4 projected to (qx, qy)
+  // (bounded: all four on one side of the lens plane, far enough from it).
+  auto cellTriangles = [&](int x, int y, const float* qx, const float* qy, bool bounded) {
+    const uint32_t t0 = 2u * static_cast<uint32_t>(y * cells_x + x);
+    const bool k0 = kept[t0] != 0, k1 = kept[t0 + 1] != 0;
+    if (!k0 && !k1) {
+      return;
+    }
+    const float q[8] = {qx[0], qy[0], qx[1], qy[1], qx[2], qy[2], qx[3], qy[3]};
+    const int v1 = y * w + x;
+    const float* p1 = pos + 3 * v1;
+    const float* p2 = p1 + 3;
+    const float* p4 = p1 + 3 * w;
+    const float* p3 = p4 + 3;
+    auto triangleBoxRect = [&](const float* a, const float* b, const float* c) {
+      const float lo[3] = {std::min({a[0], b[0], c[0]}), std::min({a[1], b[1], c[1]}),
+                           std::min({a[2], b[2], c[2]})};
+      const float hi[3] = {std::max({a[0], b[0], c[0]}), std::max({a[1], b[1], c[1]}),
+                           std::max({a[2], b[2], c[2]})};
+      return boxRect(lo, hi);
+    };
+    if (k0) {  // (V1, V2, V4)
+      const PixelRect r =
+          bounded ? clipRect(std::min({qx[0], qx[1], qx[3]}), std::max({qx[0], qx[1], qx[3]}),
+                             std::min({qy[0], qy[1], qy[3]}), std::max({qy[0], qy[1], qy[3]}), live)
+                  : triangleBoxRect(p1, p2, p4);
+      if (!r.empty()) {
+        static constexpr int kCorners[3] = {0, 1, 3};
+        testPixels(r, bounded, q, kCorners, p1, p2, p4, t0);
+      }
+    }
+    if (k1) {  // (V2, V3, V4)
+      const PixelRect r =
+          bounded ? clipRect(std::min({qx[1], qx[2], qx[3]}), std::max({qx[1], qx[2], qx[3]}),
+                             std::min({qy[1], qy[2], qy[3]}), std::max({qy[1], qy[2], qy[3]}), live)
+                  : triangleBoxRect(p2, p3, p4);
+      if (!r.empty()) {
+        static constexpr int kCorners[3] = {1, 2, 3};
+        testPixels(r, bounded, q, kCorners, p2, p3, p4, t0 + 1);
+      }
+    }
+  };
+
+  const int cells_y = levels[0].height;
   while (sp > 0) {
     const Entry e = stack[--sp];
-    if (e.level > 0) {
-      const Level& level = levels[static_cast<size_t>(e.level)];
-      const Box& b = level.boxes[static_cast<size_t>(e.y) * level.width + e.x];
-      if (isEmpty(b)) {
-        continue;
-      }
-      const PixelRect r = boxRect(b.lo, b.hi);
-      if (r.empty()) {
-        continue;
-      }
+    const Level& level = levels[static_cast<size_t>(e.level)];
+    const Box& b = level.boxes[static_cast<size_t>(e.y) * level.width + e.x];
+    if (isEmpty(b)) {
+      continue;
+    }
+    const PixelRect r = boxRect(b.lo, b.hi);
+    if (r.empty()) {
+      continue;
+    }
+    if (e.level > 1) {
       const Level& child = levels[static_cast<size_t>(e.level - 1)];
       const int x_end = std::min(2 * e.x + 2, child.width);
       const int y_end = std::min(2 * e.y + 2, child.height);
@@ -479,60 +521,29 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
       }
       continue;
     }
-    const int cell = e.y * cells_x + e.x;
-    const uint32_t t0 = 2u * static_cast<uint32_t>(cell);
-    const bool k0 = kept[t0] != 0, k1 = kept[t0 + 1] != 0;
-    if (!k0 && !k1) {
-      continue;
-    }
-    // V1 = (u, v), V2 = (u+1, v), V3 = (u+1, v+1), V4 = (u, v+1).
-    const int vi[4] = {e.y * w + e.x, e.y * w + e.x + 1, (e.y + 1) * w + e.x + 1,
-                       (e.y + 1) * w + e.x};
-    float qx[4], qy[4], q[8];
-    bool bounded = true;
-    float z_sign = 0.0f;
-    for (int k = 0; k < 4; ++k) {
-      const float z = pos[3 * vi[k] + 2];
-      bounded = bounded && std::abs(z) > kMinProjectedZ;
-      z_sign += z > 0.0f ? 1.0f : -1.0f;
-      qx[k] = ax + bx * (cx * inv_z[vi[k]] - x_z[vi[k]]);
-      qy[k] = ay + by * (cy * inv_z[vi[k]] - y_z[vi[k]]);
-      q[2 * k] = qx[k];
-      q[2 * k + 1] = qy[k];
-    }
-    // Vertices on both sides of the lens plane: unbounded projection.
-    bounded = bounded && std::abs(z_sign) == 4.0f;
-    const float* p1 = pos + 3 * vi[0];
-    const float* p2 = pos + 3 * vi[1];
-    const float* p3 = pos + 3 * vi[2];
-    const float* p4 = pos + 3 * vi[3];
-    auto triangleBoxRect = [&](const float* a, const float* b, const float* c) {
-      const float lo[3] = {std::min({a[0], b[0], c[0]}), std::min({a[1], b[1], c[1]}),
-                           std::min({a[2], b[2], c[2]})};
-      const float hi[3] = {std::max({a[0], b[0], c[0]}), std::max({a[1], b[1], c[1]}),
-                           std::max({a[2], b[2], c[2]})};
-      return boxRect(lo, hi);
-    };
-    if (k0) {  // (V1, V2, V4)
-      const PixelRect r = bounded ? clipRect(std::min({qx[0], qx[1], qx[3]}),
-                                             std::max({qx[0], qx[1], qx[3]}),
-                                             std::min({qy[0], qy[1], qy[3]}),
-                                             std::max({qy[0], qy[1], qy[3]}), live)
-                                  : triangleBoxRect(p1, p2, p4);
-      if (!r.empty()) {
-        static constexpr int kCorners[3] = {0, 1, 3};
-        testPixels(r, bounded, q, kCorners, p1, p2, p4, t0);
+    // A block of up to 2 x 2 cells: project its up to 3 x 3 vertices once.
+    const int x0 = 2 * e.x, y0 = 2 * e.y;
+    const int nx = std::min(2, cells_x - x0), ny = std::min(2, cells_y - y0);
+    float vqx[3][3], vqy[3][3];
+    bool vnear[3][3], vpos[3][3];
+    for (int j = 0; j <= ny; ++j) {
+      for (int i = 0; i <= nx; ++i) {
+        const float* pv = projective + 4 * ((y0 + j) * w + x0 + i);  // 1/z, x/z, y/z, z
+        vnear[j][i] = !(std::abs(pv[3]) > kMinProjectedZ);
+        vpos[j][i] = pv[3] > 0.0f;
+        vqx[j][i] = ax + bx * (cx * pv[0] - pv[1]);
+        vqy[j][i] = ay + by * (cy * pv[0] - pv[2]);
       }
     }
-    if (k1) {  // (V2, V3, V4)
-      const PixelRect r = bounded ? clipRect(std::min({qx[1], qx[2], qx[3]}),
-                                             std::max({qx[1], qx[2], qx[3]}),
-                                             std::min({qy[1], qy[2], qy[3]}),
-                                             std::max({qy[1], qy[2], qy[3]}), live)
-                                  : triangleBoxRect(p2, p3, p4);
-      if (!r.empty()) {
-        static constexpr int kCorners[3] = {1, 2, 3};
-        testPixels(r, bounded, q, kCorners, p2, p3, p4, t0 + 1);
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        // V1 = (u, v), V2 = (u+1, v), V3 = (u+1, v+1), V4 = (u, v+1).
+        const float qx[4] = {vqx[j][i], vqx[j][i + 1], vqx[j + 1][i + 1], vqx[j + 1][i]};
+        const float qy[4] = {vqy[j][i], vqy[j][i + 1], vqy[j + 1][i + 1], vqy[j + 1][i]};
+        const bool near = vnear[j][i] || vnear[j][i + 1] || vnear[j + 1][i + 1] || vnear[j + 1][i];
+        const int side = vpos[j][i] + vpos[j][i + 1] + vpos[j + 1][i + 1] + vpos[j + 1][i];
+        // Vertices on both sides of the lens plane: unbounded projection.
+        cellTriangles(x0 + i, y0 + j, qx, qy, !near && (side == 0 || side == 4));
       }
     }
   }
@@ -603,15 +614,14 @@ void HeightFieldTracer::setMesh(const GridMesh& mesh) {
   }
   // Projections through a lens centre need 1 / z, x / z, y / z per vertex.
   const size_t vertices = mesh.vertexCount();
-  inv_z_.resize(vertices);
-  x_z_.resize(vertices);
-  y_z_.resize(vertices);
+  projective_.resize(4 * vertices);
   for (size_t i = 0; i < vertices; ++i) {
     const float* p = mesh.positions.data() + 3 * i;
     const float iz = 1.0f / (p[2] != 0.0f ? p[2] : 1.0f);
-    inv_z_[i] = iz;
-    x_z_[i] = p[0] * iz;
-    y_z_[i] = p[1] * iz;
+    projective_[4 * i] = iz;
+    projective_[4 * i + 1] = p[0] * iz;
+    projective_[4 * i + 2] = p[1] * iz;
+    projective_[4 * i + 3] = p[2];
   }
   // Level 0: each cell's kept triangles, padded.
   const float* pos = mesh.positions.data();
@@ -708,17 +718,17 @@ void HeightFieldTracer::intersectLens(const LensRays& rays, LensHits& hits) cons
 }
 
 void HeightFieldTracer::intersectLensBaseline(const LensRays& rays, LensHits& hits) const {
-  rasterLens(levels_, *mesh_, inv_z_.data(), x_z_.data(), y_z_.data(), rays, hits);
+  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
 }
 
 #if LENSLET_TRACER_HAS_AVX2
 LENSLET_TARGET_AVX2 void HeightFieldTracer::intersectLensAvx2(const LensRays& rays,
                                                               LensHits& hits) const {
-  rasterLens(levels_, *mesh_, inv_z_.data(), x_z_.data(), y_z_.data(), rays, hits);
+  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
 }
 #else
 void HeightFieldTracer::intersectLensAvx2(const LensRays& rays, LensHits& hits) const {
-  rasterLens(levels_, *mesh_, inv_z_.data(), x_z_.data(), y_z_.data(), rays, hits);
+  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
 }
 #endif
 

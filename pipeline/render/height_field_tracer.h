@@ -77,8 +77,8 @@ class HeightFieldTracer : public PacketTracer {
   TracerLoops loops_ = TracerLoops::Baseline;
   const GridMesh* mesh_ = nullptr;
   std::vector<Level> levels_;  // [0] = cells, back() = one box
-  // Per vertex: 1 / z, x / z and y / z, for projections through a lens.
-  std::vector<float> inv_z_, x_z_, y_z_;
+  // Per vertex: 1 / z, x / z, y / z and z, for projections through a lens.
+  std::vector<float> projective_;
 };
 
 }  // namespace lenslet

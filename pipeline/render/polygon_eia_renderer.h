@@ -41,8 +41,8 @@ class PolygonEiaRenderer {
   // Runs on: the calling thread plus the pool's workers.
   // Two passes over the elemental images: rays first (hits into a buffer
   // kept across frames), then shading, so that each can be timed and tuned.
-  EiaRenderStats render(const PacketTracer& scene, const GridMesh& mesh,
-                        const ColorSampler& color, ThreadPool& pool, cv::Mat& eia);
+  EiaRenderStats render(const PacketTracer& scene, const GridMesh& mesh, const ColorSampler& color,
+                        ThreadPool& pool, cv::Mat& eia);
   // The ray pass alone (hits(), no shading), e.g. to compare tracers.
   EiaRenderStats trace(const PacketTracer& scene, const GridMesh& mesh, ThreadPool& pool);
   // What the last ray pass found, eiaWidth x eiaHeight, row-major.

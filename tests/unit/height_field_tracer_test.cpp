@@ -2,10 +2,12 @@
 // analytic and real frames, the three depth presets, both pickup modes, the
 // polygon and polygon-edge models, and both builds of its loops.
 
+#include "pipeline/render/height_field_tracer.h"
+
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -15,7 +17,6 @@
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
 #include "pipeline/render/frame_renderer.h"
-#include "pipeline/render/height_field_tracer.h"
 #include "tests/support/synthetic_frames.h"
 
 namespace lenslet {
@@ -29,17 +30,19 @@ namespace {
 constexpr double kMaxMismatchFraction = 5e-4;
 // Barycentrics of the same triangle agree to this (absolute) ...
 constexpr float kBarycentricTolerance = 1e-3f;
-// ... except on triangles seen almost edge-on (the skins of the polygon
-// model), where float rounding moves the barycentrics more: at most this
-// fraction of the hit pixels, and their hit points still agree to
-// kPointToleranceMm.
-constexpr double kMaxLooseBarycentricFraction = 2e-4;
-constexpr double kPointToleranceMm = 0.05;
+// ... except on triangles that are tiny or seen almost edge-on (quantised
+// depth, the skins of the polygon model), where barycentrics are
+// ill-conditioned and float rounding moves them more: at most this fraction
+// of the hit pixels. The hit points of every same-triangle pixel agree to
+// kPointToleranceMm (measured: at most 0.002 mm, against cells of about
+// 0.3-0.6 mm).
+constexpr double kMaxLooseBarycentricFraction = 5e-3;
+constexpr double kPointToleranceMm = 0.01;
 
 struct Comparison {
   size_t pixels = 0, hits = 0, mismatches = 0, edge_swaps = 0, loose = 0;
-  float max_du = 0;       // over the same-triangle pixels within kBarycentricTolerance
-  double max_point = 0;   // hit-point distance over all same-triangle pixels, mm
+  float max_du = 0;      // over the same-triangle pixels within kBarycentricTolerance
+  double max_point = 0;  // hit-point distance over all same-triangle pixels, mm
 };
 
 // Compares two ray passes pixel by pixel; a different triangle whose hit
@@ -118,9 +121,10 @@ void expectSameHits(const RgbdFrame& frame, const MappingSpec& mapping, const st
           const EiaRenderStats s = own.trace(tracer, mesh, pool);
           EXPECT_EQ(s.rays_traced, r.render.rays_traced);
           const Comparison c = compare(embree.hits(), own.hits(), mesh);
-          const std::string what = name + (pickup == Pickup::Direct ? " direct" : " ortho") +
-                                   (method == ModelMethod::PolygonEdge ? " polygon-edge" : " polygon") +
-                                   " z_c " + std::to_string(z_c) + " " + tracerLoopsName(l);
+          const std::string what =
+              name + (pickup == Pickup::Direct ? " direct" : " ortho") +
+              (method == ModelMethod::PolygonEdge ? " polygon-edge" : " polygon") + " z_c " +
+              std::to_string(z_c) + " " + tracerLoopsName(l);
           std::printf(
               "%s: %zu hits of %zu pixels, %zu differ (%zu at shared edges); same triangle: "
               "max |du| %.2g, %zu beyond %.0e, hit points within %.3g mm\n",

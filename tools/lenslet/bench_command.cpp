@@ -32,8 +32,8 @@ namespace {
 struct BenchOptions {
   std::string config;
   int frames = 30;
-  std::string frame_dir;  // empty: the shipped rgbd/kinect2-overhead
-  int full_panel_frames = 5;
+  std::string frame_dir;       // empty: the shipped rgbd/kinect2-overhead
+  int full_panel_frames = -1;  // -1: frames / 3 (at least 1); 0: skip the full panel
 };
 
 // A lens array over the whole 3840 x 2160 panel at 5 mm pitch (issue 12).
@@ -209,14 +209,19 @@ int runBench(const BenchOptions& o) {
   full.lenses_y = kFullPanelLensesY;
   full.pixels_per_lens = 0;
   full.eia_offset_x_px = full.eia_offset_y_px = -1;
-  std::array<TracerRun, 2> panel_runs = makeRuns(full);
-  timeRuns(panel_runs, std::max(3, o.full_panel_frames));
+  const int panel_frames =
+      o.full_panel_frames < 0 ? std::max(1, o.frames / 3) : o.full_panel_frames;
+  std::array<TracerRun, 2> panel_runs;
+  if (panel_frames > 0) {
+    panel_runs = makeRuns(full);
+    timeRuns(panel_runs, panel_frames);
+  }
 
   fmt::print("# frame {}, camera {}\n", dir, camera_file->string());
   fmt::print("# cpu {}\n", cpuName());
   fmt::print("# {} frames, {} threads, EIA {}x{}, {} triangles, {} rays traced of {}, tracer {}\n",
-             o.frames, pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles,
-             rays, static_cast<size_t>(display.eiaWidth()) * display.eiaHeight(),
+             o.frames, pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles, rays,
+             static_cast<size_t>(display.eiaWidth()) * display.eiaHeight(),
              tracerName(cfg.render.tracer));
   for (const char* name :
        {"mapping", "mesh", "bvh_build", "ray_pass", "shading", "point_cloud_eia", "ciir"}) {
@@ -245,8 +250,10 @@ int runBench(const BenchOptions& o) {
                median(rs[1].stages["frame"]) / median(rs[0].stages["frame"]));
   };
   printRuns("", runs, o.frames);
-  printRuns(fmt::format("full_panel lenses={}x{} ", kFullPanelLensesX, kFullPanelLensesY).c_str(),
-            panel_runs, std::max(3, o.full_panel_frames));
+  if (panel_frames > 0) {
+    printRuns(fmt::format("full_panel lenses={}x{} ", kFullPanelLensesX, kFullPanelLensesY).c_str(),
+              panel_runs, panel_frames);
+  }
   const double f = median(frame_ms);
   fmt::print("frame_ms={:.2f} fps={:.1f}\n", f, 1000.0 / f);
   return kExitOk;
@@ -267,8 +274,9 @@ Runner addBenchCommand(CLI::App& app) {
                   "default: the shipped rgbd/kinect2-overhead")
       ->check(CLI::ExistingDirectory);
   sub->add_option("--full-panel-frames", o->full_panel_frames,
-                  "Frames to time for the full-panel (138 x 78 lenses) EIA, per tracer")
-      ->check(CLI::Range(1, 1000));
+                  "Frames to time for the full-panel (138 x 78 lenses) EIA, per tracer; "
+                  "0 skips it; default: a third of --frames")
+      ->check(CLI::Range(0, 1000));
   return [o] { return runBench(*o); };
 }
 
