@@ -307,6 +307,14 @@ expect_png "$TMP/eia_direct.png" 840x840
 expect_differ "$TMP/eia_direct.png" "$TMP/eia_default.png"
 report "render --pickup direct differs from the default (orthoscopic)"
 
+render --tracer embree --out "$TMP/eia_embree.png"
+expect_rc 0
+expect_png "$TMP/eia_embree.png" 840x840
+render --tracer heightfield --out "$TMP/eia_heightfield.png"
+expect_rc 0
+expect_png "$TMP/eia_heightfield.png" 840x840
+report "render --tracer embree and --tracer heightfield both write an 840x840 EIA"
+
 render --scale paper --out "$TMP/eia_paper.png"
 expect_rc 0
 expect_png "$TMP/eia_paper.png" 840x840

@@ -60,6 +60,7 @@ void expectSameConfig(const UnitConfig& a, const UnitConfig& b) {
   EXPECT_EQ(a.render.pickup, b.render.pickup);
   EXPECT_EQ(a.render.background_rgb, b.render.background_rgb);
   EXPECT_EQ(a.render.threads, b.render.threads);
+  EXPECT_EQ(a.render.tracer, b.render.tracer);
 
   ASSERT_EQ(a.presets.size(), b.presets.size());
   for (size_t i = 0; i < a.presets.size(); ++i) {
@@ -160,6 +161,7 @@ edge_depth_ratio = 0.05
 [render]
 pickup = "direct"
 threads = 4
+tracer = "embree"
 
 [presets]
 start = 3
@@ -208,6 +210,7 @@ depth_mm = 70
   EXPECT_EQ(c.mesh.edge_depth_ratio, 0.05);
   EXPECT_EQ(c.render.pickup, Pickup::Direct);
   EXPECT_EQ(c.render.threads, 4);
+  EXPECT_EQ(c.render.tracer, Tracer::Embree);
   ASSERT_EQ(c.presets.size(), 4u);
   EXPECT_EQ(c.presets[0].name, "a");
   EXPECT_EQ(c.presets[0].depth_mm, -20.0);
