@@ -105,6 +105,30 @@ void PolygonEiaRenderer::traceLens(LensIndex lens, const PacketTracer& scene, co
   const double front_z = bounds.hi.z + 1.0;
   const int width = display_.eiaWidth();
 
+  // A whole lens is skipped when none of its rays can reach the model's box:
+  // at height z its rays are within c + z (c - q) / g for its pixels q, so
+  // over the box's depth range they stay inside an interval per axis.
+  if (have_scene) {
+    const double g = display_.gap();
+    const Vec3 q_first = display_.pixelCenter({cols.begin, rows.begin});
+    const Vec3 q_last = display_.pixelCenter({cols.end - 1, rows.end - 1});
+    auto reaches = [&](double centre, double q0, double q1, double lo, double hi) {
+      const double a0 = (centre - q0) / g, a1 = (centre - q1) / g;
+      const double e[4] = {bounds.lo.z * a0, bounds.lo.z * a1, bounds.hi.z * a0, bounds.hi.z * a1};
+      constexpr double kSlackMm = 1.0;
+      return centre + std::min({e[0], e[1], e[2], e[3]}) <= hi + kSlackMm &&
+             centre + std::max({e[0], e[1], e[2], e[3]}) >= lo - kSlackMm;
+    };
+    if (!reaches(c.x, q_first.x, q_last.x, bounds.lo.x, bounds.hi.x) ||
+        !reaches(c.y, q_first.y, q_last.y, bounds.lo.y, bounds.hi.y)) {
+      for (int y = rows.begin; y < rows.end; ++y) {
+        for (int x = cols.begin; x < cols.end; ++x) {
+          hits_[static_cast<size_t>(y) * width + x] = PixelHit{};
+        }
+      }
+      return;
+    }
+  }
   // Reused by each pool thread from lens to lens.
   thread_local LensRays rays;
   thread_local LensHits found;
