@@ -81,13 +81,28 @@ Comparison compare(const std::vector<PixelHit>& a, const std::vector<PixelHit>& 
   return c;
 }
 
+// The height-field tracer's packet path (intersect(), 16 rays at a time)
+// behind the default intersectLens, which hands it 4 x 4 tiles.
+class PacketsOnly : public PacketTracer {
+ public:
+  explicit PacketsOnly(const HeightFieldTracer& t) : t_(t) {}
+  bool empty() const override { return t_.empty(); }
+  void intersect(const RayPacket16& rays, HitPacket16& hits) const override {
+    t_.intersect(rays, hits);
+  }
+
+ private:
+  const HeightFieldTracer& t_;
+};
+
 size_t droppedTriangles(const GridMesh& mesh) {
   return mesh.gridTriangleCount() - mesh.triangleCount();
 }
 
 // Renders `frame` with Embree, then traces the same mesh and rays with the
 // height-field tracer in both builds of its loops, and compares every pixel.
-void expectSameHits(const RgbdFrame& frame, const MappingSpec& mapping, const std::string& name) {
+void expectSameHits(const RgbdFrame& frame, const MappingSpec& mapping, const std::string& name,
+                    bool packets_too = false) {
   static ThreadPool pool(2);
   const double presets[] = {32.0, 43.0, 53.0};
   const ModelMethod methods[] = {ModelMethod::Polygon, ModelMethod::PolygonEdge};
@@ -140,6 +155,24 @@ void expectSameHits(const RgbdFrame& frame, const MappingSpec& mapping, const st
                     kMaxLooseBarycentricFraction * static_cast<double>(c.hits))
               << what;
           EXPECT_LE(c.max_point, kPointToleranceMm) << what;
+          if (packets_too && z_c == 43.0) {
+            // The packet path finds the same hits as the per-lens one.
+            const std::vector<PixelHit> lens_hits = own.hits();
+            own.trace(PacketsOnly(tracer), mesh, pool);
+            const Comparison p = compare(embree.hits(), own.hits(), mesh);
+            EXPECT_LE(static_cast<double>(p.mismatches),
+                      kMaxMismatchFraction * static_cast<double>(p.pixels))
+                << what << " (packets)";
+            EXPECT_LE(p.max_point, kPointToleranceMm) << what << " (packets)";
+            size_t differ = 0;
+            for (size_t i = 0; i < lens_hits.size(); ++i) {
+              differ += lens_hits[i].prim != own.hits()[i].prim;
+            }
+            EXPECT_LE(static_cast<double>(differ),
+                      kMaxMismatchFraction * static_cast<double>(p.pixels))
+                << what << " (packets against the per-lens path)";
+            own.trace(tracer, mesh, pool);
+          }
           // The two builds of the loops agree bit for bit.
           if (first.empty()) {
             first = own.hits();
@@ -185,7 +218,7 @@ RgbdFrame analyticFrame() {
 
 TEST(PolygonEiaTracers, HeightFieldGivesEmbreesHitsOnAnAnalyticFrame) {
   MappingSpec mapping;  // auto anchor, fill scale
-  expectSameHits(analyticFrame(), mapping, "analytic");
+  expectSameHits(analyticFrame(), mapping, "analytic", /*packets_too=*/true);
 }
 
 TEST(PolygonEiaTracers, HeightFieldGivesEmbreesEiaOnAnAnalyticFrame) {
