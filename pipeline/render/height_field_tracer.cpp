@@ -1,0 +1,746 @@
+#include "pipeline/render/height_field_tracer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+// x86-64: the loops are compiled twice, for baseline x86-64 (SSE2) and for
+// AVX2, and the constructor picks one from the CPU's features. Not FMA: a
+// contracted a * b - c * d is no longer the exact negation of c * d - a * b,
+// which the watertight edge test relies on (and the two builds would differ).
+#if defined(__x86_64__) && defined(__GNUC__)
+#define LENSLET_TRACER_HAS_AVX2 1
+#define LENSLET_TARGET_AVX2 __attribute__((target("avx2")))
+#else
+#define LENSLET_TRACER_HAS_AVX2 0
+#endif
+
+namespace lenslet {
+
+namespace {
+
+constexpr int kPacket = 16;
+// intersect() traces a packet of 16 as four of 4 (one row of the 4 x 4
+// tile each): measured faster than 8 or 16 lanes at once, whose wider
+// footprint makes every lane test more boxes and triangles.
+constexpr int kLanesPerTrace = 4;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+using Box = HeightFieldTracer::Box;
+using Level = HeightFieldTracer::Level;
+
+// Boxes grow by this much (mm, plus a relative part) so that float rounding
+// in the slab test cannot cull a ray that hits a triangle on a box face.
+constexpr float kPadAbs = 1e-3f;
+constexpr float kPadRel = 1e-6f;
+
+inline float fmin(float a, float b) {
+  return a < b ? a : b;
+}
+inline float fmax(float a, float b) {
+  return a > b ? a : b;
+}
+
+template <int kLanes>
+struct Lanes {
+  alignas(64) float ox[kLanes], oy[kLanes], oz[kLanes];
+  alignas(64) float dx[kLanes], dy[kLanes], dz[kLanes];
+  alignas(64) float ix[kLanes], iy[kLanes], iz[kLanes];  // 1 / d, never infinite
+  alignas(64) float tnear[kLanes];
+  alignas(64) float tfar[kLanes];  // the ray's tfar, then the closest hit so far
+  alignas(64) int32_t live[kLanes];
+  // Best hit so far.
+  alignas(64) float u[kLanes], v[kLanes];
+  alignas(64) uint32_t prim[kLanes];
+  alignas(64) int32_t hit[kLanes];
+};
+
+inline float safeInverse(float d) {
+  // A zero component would give 0 * inf in the slab test; a tiny one keeps
+  // the test conservative (the ray is taken as very slightly tilted).
+  constexpr float kTiny = 1e-20f;
+  return 1.0f / (std::abs(d) < kTiny ? (d < 0.0f ? -kTiny : kTiny) : d);
+}
+
+// Per-lane entry distance of the rays into `b` (+inf for lanes that miss it
+// within [tnear, tfar]); returns the smallest over the lanes.
+template <int kLanes>
+[[gnu::always_inline]] inline float slab(const Lanes<kLanes>& r, const Box& b, float* entry) {
+  float best = kInf;
+  for (int k = 0; k < kLanes; ++k) {
+    const float x0 = (b.lo[0] - r.ox[k]) * r.ix[k], x1 = (b.hi[0] - r.ox[k]) * r.ix[k];
+    const float y0 = (b.lo[1] - r.oy[k]) * r.iy[k], y1 = (b.hi[1] - r.oy[k]) * r.iy[k];
+    const float z0 = (b.lo[2] - r.oz[k]) * r.iz[k], z1 = (b.hi[2] - r.oz[k]) * r.iz[k];
+    const float tmin = fmax(fmax(fmin(x0, x1), fmin(y0, y1)), fmax(fmin(z0, z1), r.tnear[k]));
+    const float tmax = fmin(fmin(fmax(x0, x1), fmax(y0, y1)), fmin(fmax(z0, z1), r.tfar[k]));
+    const bool in = r.live[k] != 0 && tmin <= tmax;
+    entry[k] = in ? tmin : kInf;
+    best = fmin(best, entry[k]);
+  }
+  return best;
+}
+
+// Closest hits of the lanes with triangle (p0, p1, p2), grid index `prim`.
+// Edge functions: w0 = d . (B x C), w1 = d . (C x A), w2 = d . (A x B) with
+// A, B, C the vertices relative to the ray origin; a hit has all three of
+// one sign. A shared edge gives its two triangles exactly opposite values.
+template <int kLanes>
+[[gnu::always_inline]] inline void triangle(Lanes<kLanes>& r, const float* p0, const float* p1,
+                                            const float* p2, uint32_t prim) {
+  for (int k = 0; k < kLanes; ++k) {
+    const float ax = p0[0] - r.ox[k], ay = p0[1] - r.oy[k], az = p0[2] - r.oz[k];
+    const float bx = p1[0] - r.ox[k], by = p1[1] - r.oy[k], bz = p1[2] - r.oz[k];
+    const float cx = p2[0] - r.ox[k], cy = p2[1] - r.oy[k], cz = p2[2] - r.oz[k];
+    const float bcx = by * cz - bz * cy, bcy = bz * cx - bx * cz, bcz = bx * cy - by * cx;
+    const float cax = cy * az - cz * ay, cay = cz * ax - cx * az, caz = cx * ay - cy * ax;
+    const float abx = ay * bz - az * by, aby = az * bx - ax * bz, abz = ax * by - ay * bx;
+    const float w0 = r.dx[k] * bcx + r.dy[k] * bcy + r.dz[k] * bcz;
+    const float w1 = r.dx[k] * cax + r.dy[k] * cay + r.dz[k] * caz;
+    const float w2 = r.dx[k] * abx + r.dy[k] * aby + r.dz[k] * abz;
+    const float den = w0 + w1 + w2;
+    const float vol = ax * bcx + ay * bcy + az * bcz;
+    const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
+    const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
+    const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
+    const float t = vol * inv;
+    const bool take =
+        r.live[k] != 0 && (pos || neg) && den != 0.0f && t >= r.tnear[k] && t < r.tfar[k];
+    r.tfar[k] = take ? t : r.tfar[k];
+    r.u[k] = take ? w1 * inv : r.u[k];
+    r.v[k] = take ? w2 * inv : r.v[k];
+    r.prim[k] = take ? prim : r.prim[k];
+    r.hit[k] = take ? -1 : r.hit[k];
+  }
+}
+
+template <int kLanes>
+[[gnu::always_inline]] inline float largestFar(const Lanes<kLanes>& r) {
+  float m = -kInf;
+  for (int k = 0; k < kLanes; ++k) {
+    m = fmax(m, r.live[k] != 0 ? r.tfar[k] : -kInf);
+  }
+  return m;
+}
+
+struct Candidate {
+  float entry;
+  int x, y;
+};
+
+// Sorts up to four candidates by entry distance, nearest first.
+inline void sortCandidates(Candidate* c, int n) {
+  for (int i = 1; i < n; ++i) {
+    const Candidate key = c[i];
+    int j = i - 1;
+    while (j >= 0 && c[j].entry > key.entry) {
+      c[j + 1] = c[j];
+      --j;
+    }
+    c[j + 1] = key;
+  }
+}
+
+template <int kLanes>
+[[gnu::always_inline]] inline void traceLanes(const std::vector<Level>& levels,
+                                              const GridMesh& mesh, const RayPacket16& rays,
+                                              HitPacket16& hits, int first) {
+  Lanes<kLanes> r;
+  bool any = false;
+  for (int k = 0; k < kLanes; ++k) {
+    const bool live = rays.valid[first + k] != 0;
+    any = any || live;
+    r.live[k] = live ? -1 : 0;
+    r.ox[k] = live ? rays.org_x[first + k] : 0.0f;
+    r.oy[k] = live ? rays.org_y[first + k] : 0.0f;
+    r.oz[k] = live ? rays.org_z[first + k] : 0.0f;
+    r.dx[k] = live ? rays.dir_x[first + k] : 0.0f;
+    r.dy[k] = live ? rays.dir_y[first + k] : 0.0f;
+    r.dz[k] = live ? rays.dir_z[first + k] : 1.0f;
+    r.tnear[k] = live ? rays.tnear[first + k] : 1.0f;
+    r.tfar[k] = live ? rays.tfar[first + k] : 0.0f;
+    r.ix[k] = safeInverse(r.dx[k]);
+    r.iy[k] = safeInverse(r.dy[k]);
+    r.iz[k] = safeInverse(r.dz[k]);
+    r.u[k] = r.v[k] = 0.0f;
+    r.prim[k] = 0;
+    r.hit[k] = 0;
+  }
+  if (any) {
+    const int top = static_cast<int>(levels.size()) - 1;
+    const float* pos = mesh.positions.data();
+    const uint8_t* kept = mesh.triangle_kept.data();
+    const int w = mesh.width;
+    const int cells_x = levels[0].width;
+    struct Entry {
+      float entry;
+      int level, x, y;
+    };
+    Entry stack[4 * 32];
+    int sp = 0;
+    alignas(64) float entry[kLanes];
+    if (slab(r, levels[static_cast<size_t>(top)].boxes[0], entry) < kInf) {
+      stack[sp++] = {-kInf, top, 0, 0};
+    }
+    float far = largestFar(r);
+    while (sp > 0) {
+      const Entry e = stack[--sp];
+      if (e.entry > far) {
+        continue;
+      }
+      if (e.level == 0) {
+        const int cell = e.y * cells_x + e.x;
+        const uint32_t t0 = 2u * static_cast<uint32_t>(cell);
+        const int v1 = e.y * w + e.x;
+        const float* p1 = pos + 3 * v1;
+        const float* p2 = p1 + 3;
+        const float* p4 = p1 + 3 * w;
+        const float* p3 = p4 + 3;
+        if (kept[t0] != 0) {
+          triangle(r, p1, p2, p4, t0);
+        }
+        if (kept[t0 + 1] != 0) {
+          triangle(r, p2, p3, p4, t0 + 1);
+        }
+        far = largestFar(r);
+        continue;
+      }
+      const Level& child = levels[static_cast<size_t>(e.level - 1)];
+      Candidate c[4];
+      int n = 0;
+      const int x_end = std::min(2 * e.x + 2, child.width);
+      const int y_end = std::min(2 * e.y + 2, child.height);
+      for (int y = 2 * e.y; y < y_end; ++y) {
+        for (int x = 2 * e.x; x < x_end; ++x) {
+          const float t = slab(r, child.boxes[static_cast<size_t>(y * child.width + x)], entry);
+          if (t < kInf) {
+            c[n++] = {t, x, y};
+          }
+        }
+      }
+      sortCandidates(c, n);
+      for (int i = n - 1; i >= 0; --i) {
+        stack[sp++] = {c[i].entry, e.level - 1, c[i].x, c[i].y};
+      }
+    }
+  }
+  for (int k = 0; k < kLanes; ++k) {
+    const bool hit = r.hit[k] != 0;
+    hits.t[first + k] = hit ? r.tfar[k] : kInf;
+    hits.prim[first + k] = hit ? r.prim[k] : 0;
+    hits.u[first + k] = hit ? r.u[k] : 0.0f;
+    hits.v[first + k] = hit ? r.v[k] : 0.0f;
+  }
+}
+
+template <int kLanes>
+[[gnu::always_inline]] inline void traceLoops(const std::vector<Level>& levels,
+                                              const GridMesh& mesh, const RayPacket16& rays,
+                                              HitPacket16& hits) {
+  for (int first = 0; first < kPacket; first += kLanes) {
+    traceLanes<kLanes>(levels, mesh, rays, hits, first);
+  }
+}
+
+Box emptyBox() {
+  // +inf on both sides: every slab test misses it, whatever the ray's signs.
+  return Box{{kInf, kInf, kInf}, {kInf, kInf, kInf}};
+}
+
+bool isEmpty(const Box& b) {
+  return b.lo[0] == kInf;
+}
+
+void extend(Box& b, const float* p) {
+  for (int a = 0; a < 3; ++a) {
+    b.lo[a] = std::min(b.lo[a], p[a]);
+    b.hi[a] = std::max(b.hi[a], p[a]);
+  }
+}
+
+// One ray of a lens.
+struct Ray1 {
+  float ox, oy, oz, dx, dy, dz, tnear;
+};
+
+// triangle() for one ray, with the same arithmetic in the same order (so the
+// same bits): closest hit below `best` updates best, u, v.
+[[gnu::always_inline]] inline bool triangle1(const Ray1& r, const float* p0, const float* p1,
+                                             const float* p2, float& best, float& u, float& v) {
+  const float ax = p0[0] - r.ox, ay = p0[1] - r.oy, az = p0[2] - r.oz;
+  const float bx = p1[0] - r.ox, by = p1[1] - r.oy, bz = p1[2] - r.oz;
+  const float cx = p2[0] - r.ox, cy = p2[1] - r.oy, cz = p2[2] - r.oz;
+  const float bcx = by * cz - bz * cy, bcy = bz * cx - bx * cz, bcz = bx * cy - by * cx;
+  const float cax = cy * az - cz * ay, cay = cz * ax - cx * az, caz = cx * ay - cy * ax;
+  const float abx = ay * bz - az * by, aby = az * bx - ax * bz, abz = ax * by - ay * bx;
+  const float w0 = r.dx * bcx + r.dy * bcy + r.dz * bcz;
+  const float w1 = r.dx * cax + r.dy * cay + r.dz * caz;
+  const float w2 = r.dx * abx + r.dy * aby + r.dz * abz;
+  const float den = w0 + w1 + w2;
+  const float vol = ax * bcx + ay * bcy + az * bcz;
+  const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
+  const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
+  const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
+  const float t = vol * inv;
+  if ((pos || neg) && den != 0.0f && t >= r.tnear && t < best) {
+    best = t;
+    u = w1 * inv;
+    v = w2 * inv;
+    return true;
+  }
+  return false;
+}
+
+// Nearer than this to the lens plane (mm), a point's projection through the
+// lens centre is taken as unbounded (the whole lens may see it).
+constexpr float kMinProjectedZ = 0.5f;
+// Pixels (EIA pixel units) added around a projected rectangle: far above the
+// float rounding of rays and projections (about 1e-3 px).
+constexpr float kRectMargin = 0.05f;
+
+struct PixelRect {
+  int x0, y0, x1, y1;  // inclusive
+  bool empty() const { return x0 > x1 || y0 > y1; }
+};
+
+inline int floorToInt(float v) {
+  return static_cast<int>(std::floor(std::clamp(v, -1e7f, 1e7f)));
+}
+inline int ceilToInt(float v) {
+  return static_cast<int>(std::ceil(std::clamp(v, -1e7f, 1e7f)));
+}
+
+inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, const PixelRect& to) {
+  return PixelRect{std::max(to.x0, ceilToInt(px_lo - kRectMargin)),
+                   std::max(to.y0, ceilToInt(py_lo - kRectMargin)),
+                   std::min(to.x1, floorToInt(px_hi + kRectMargin)),
+                   std::min(to.y1, floorToInt(py_hi + kRectMargin))};
+}
+
+[[gnu::always_inline]] inline void rasterLens(const std::vector<Level>& levels,
+                                              const GridMesh& mesh, const float* projective,
+                                              const LensRays& rays, LensHits& hits) {
+  const int lw = rays.width, lh = rays.height;
+  const size_t n = static_cast<size_t>(lw) * static_cast<size_t>(lh);
+  hits.resize(n);
+  // The rectangle of pixels that have a ray at all (lens-local).
+  PixelRect live{lw, lh, -1, -1};
+  for (int y = 0; y < lh; ++y) {
+    for (int x = 0; x < lw; ++x) {
+      if (rays.valid[static_cast<size_t>(y) * lw + x] != 0) {
+        live.x0 = std::min(live.x0, x);
+        live.x1 = std::max(live.x1, x);
+        live.y0 = std::min(live.y0, y);
+        live.y1 = std::max(live.y1, y);
+      }
+    }
+  }
+  if (live.empty()) {
+    return;
+  }
+  // hits.t holds the ray's tfar until it is hit, then the closest hit.
+  thread_local std::vector<uint8_t> hit;
+  hit.assign(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    hits.t[i] = rays.valid[i] != 0 ? rays.tfar[i] : -kInf;
+  }
+  // Pixel coordinates of the projection of (x, y, z) through the lens centre:
+  // px = ax + bx (cx - x) / z, py = ay + by (cy - y) / z.
+  const float cx = static_cast<float>(rays.cx), cy = static_cast<float>(rays.cy);
+  // Lens-local pixel coordinates (0 at the lens's first pixel), so that the
+  // edge functions below stay small numbers.
+  const float ax = static_cast<float>(rays.px_scale * rays.cx + rays.px_offset - rays.x0);
+  const float bx = static_cast<float>(rays.px_scale * rays.gap);
+  const float ay = static_cast<float>(rays.py_scale * rays.cy + rays.py_offset - rays.y0);
+  const float by = static_cast<float>(rays.py_scale * rays.gap);
+
+  const float* pos = mesh.positions.data();
+  const uint8_t* kept = mesh.triangle_kept.data();
+  const int w = mesh.width;
+  const int cells_x = levels[0].width;
+  struct Entry {
+    int level, x, y;
+  };
+  Entry stack[4 * 32];
+  int sp = 0;
+  stack[sp++] = {static_cast<int>(levels.size()) - 1, 0, 0};
+
+  // The lens's rays have slopes |dx / dz| <= slope_x, |dy / dz| <= slope_y,
+  // so at height z they are within |z| slope of the lens centre: a box
+  // laterally `d` away from it is reached only where |z| >= d / slope.
+  const double qx_first = (rays.x0 - rays.px_offset) / rays.px_scale;
+  const double qx_last = (rays.x0 + lw - 1 - rays.px_offset) / rays.px_scale;
+  const double qy_first = (rays.y0 - rays.py_offset) / rays.py_scale;
+  const double qy_last = (rays.y0 + lh - 1 - rays.py_offset) / rays.py_scale;
+  const float slope_x = static_cast<float>(
+      1.001 * std::max(std::abs(rays.cx - qx_first), std::abs(rays.cx - qx_last)) / rays.gap +
+      1e-6);
+  const float slope_y = static_cast<float>(
+      1.001 * std::max(std::abs(rays.cy - qy_first), std::abs(rays.cy - qy_last)) / rays.gap +
+      1e-6);
+  // Pixels whose rays may pass through the box [lo, hi]: the bounding
+  // rectangle of its projection through the lens centre, taken over the
+  // parts of it the rays can reach on either side of the lens plane.
+  auto boxRect = [&](const float* lo, const float* hi) {
+    const float dx = std::max({0.0f, lo[0] - cx, cx - hi[0]});
+    const float dy = std::max({0.0f, lo[1] - cy, cy - hi[1]});
+    const float reach = std::max({kMinProjectedZ, dx / slope_x, dy / slope_y});
+    PixelRect out{live.x1 + 1, live.y1 + 1, live.x0 - 1, live.y0 - 1};  // empty
+    const float dx0 = bx * (cx - lo[0]), dx1 = bx * (cx - hi[0]);
+    const float dy0 = by * (cy - lo[1]), dy1 = by * (cy - hi[1]);
+    auto add = [&](float za, float zb) {
+      const float i0 = 1.0f / za, i1 = 1.0f / zb;
+      const float qx[4] = {dx0 * i0, dx0 * i1, dx1 * i0, dx1 * i1};
+      const float qy[4] = {dy0 * i0, dy0 * i1, dy1 * i0, dy1 * i1};
+      const PixelRect r = clipRect(ax + std::min({qx[0], qx[1], qx[2], qx[3]}),
+                                   ax + std::max({qx[0], qx[1], qx[2], qx[3]}),
+                                   ay + std::min({qy[0], qy[1], qy[2], qy[3]}),
+                                   ay + std::max({qy[0], qy[1], qy[2], qy[3]}), live);
+      if (!r.empty()) {
+        out = out.empty() ? r
+                          : PixelRect{std::min(out.x0, r.x0), std::min(out.y0, r.y0),
+                                      std::max(out.x1, r.x1), std::max(out.y1, r.y1)};
+      }
+    };
+    if (dx <= 0.0f && dy <= 0.0f && lo[2] < kMinProjectedZ && hi[2] > -kMinProjectedZ) {
+      return live;  // reaches the lens plane above the lens centre: unbounded
+    }
+    if (hi[2] >= reach) {
+      add(std::max(lo[2], reach), hi[2]);
+    }
+    if (lo[2] <= -reach) {
+      add(lo[2], std::min(hi[2], -reach));
+    }
+    return out;
+  };
+
+  // Tests the pixels of `r` that lie inside the projected triangle (qa, qb,
+  // qc) or within kRectMargin of it: the 2D edge functions only skip pixels
+  // whose ray cannot hit it; the 3D test decides.
+  auto testPixels = [&](const PixelRect& r, bool bounded, const float* q, const int* corner,
+                        const float* p0, const float* p1, const float* p2, uint32_t prim) {
+    const float qax = q[2 * corner[0]], qay = q[2 * corner[0] + 1];
+    const float qbx = q[2 * corner[1]], qby = q[2 * corner[1] + 1];
+    const float qcx = q[2 * corner[2]], qcy = q[2 * corner[2] + 1];
+    const float area = (qbx - qax) * (qcy - qay) - (qby - qay) * (qcx - qax);
+    // Edge i from vertex i to vertex i + 1: inside where A px + B py + C >= 0.
+    float ea[3] = {0, 0, 0}, eb[3] = {0, 0, 0}, ec[3] = {1, 1, 1};
+    if (bounded && std::abs(area) > 1e-3f) {
+      const float s = area > 0.0f ? 1.0f : -1.0f;
+      const float vx[3] = {qax, qbx, qcx}, vy[3] = {qay, qby, qcy};
+      for (int i = 0; i < 3; ++i) {
+        const float dx = vx[(i + 1) % 3] - vx[i], dy = vy[(i + 1) % 3] - vy[i];
+        ea[i] = -s * dy;
+        eb[i] = s * dx;
+        ec[i] = s * (dy * vx[i] - dx * vy[i]) + kRectMargin * (std::abs(dx) + std::abs(dy));
+      }
+    }
+    for (int py = r.y0; py <= r.y1; ++py) {
+      const size_t row = static_cast<size_t>(py) * lw;
+      const float fy = static_cast<float>(py);
+      for (int px = r.x0; px <= r.x1; ++px) {
+        const float fx = static_cast<float>(px);
+        const size_t i = row + static_cast<size_t>(px);
+        if (rays.valid[i] == 0 || ea[0] * fx + eb[0] * fy + ec[0] < 0.0f ||
+            ea[1] * fx + eb[1] * fy + ec[1] < 0.0f || ea[2] * fx + eb[2] * fy + ec[2] < 0.0f) {
+          continue;
+        }
+        const Ray1 ray{rays.org_x[i], rays.org_y[i], rays.org_z[i], rays.dir_x[i],
+                       rays.dir_y[i], rays.dir_z[i], rays.tnear[i]};
+        if (triangle1(ray, p0, p1, p2, hits.t[i], hits.u[i], hits.v[i])) {
+          hits.prim[i] = prim;
+          hit[i] = 1;
+        }
+      }
+    }
+  };
+
+  // The cell (x, y)'s triangles, its corners V1..V4 projected to (qx, qy)
+  // (bounded: all four on one side of the lens plane, far enough from it).
+  auto cellTriangles = [&](int x, int y, const float* qx, const float* qy, bool bounded) {
+    const uint32_t t0 = 2u * static_cast<uint32_t>(y * cells_x + x);
+    const bool k0 = kept[t0] != 0, k1 = kept[t0 + 1] != 0;
+    if (!k0 && !k1) {
+      return;
+    }
+    const float q[8] = {qx[0], qy[0], qx[1], qy[1], qx[2], qy[2], qx[3], qy[3]};
+    const int v1 = y * w + x;
+    const float* p1 = pos + 3 * v1;
+    const float* p2 = p1 + 3;
+    const float* p4 = p1 + 3 * w;
+    const float* p3 = p4 + 3;
+    auto triangleBoxRect = [&](const float* a, const float* b, const float* c) {
+      const float lo[3] = {std::min({a[0], b[0], c[0]}), std::min({a[1], b[1], c[1]}),
+                           std::min({a[2], b[2], c[2]})};
+      const float hi[3] = {std::max({a[0], b[0], c[0]}), std::max({a[1], b[1], c[1]}),
+                           std::max({a[2], b[2], c[2]})};
+      return boxRect(lo, hi);
+    };
+    if (k0) {  // (V1, V2, V4)
+      const PixelRect r =
+          bounded ? clipRect(std::min({qx[0], qx[1], qx[3]}), std::max({qx[0], qx[1], qx[3]}),
+                             std::min({qy[0], qy[1], qy[3]}), std::max({qy[0], qy[1], qy[3]}), live)
+                  : triangleBoxRect(p1, p2, p4);
+      if (!r.empty()) {
+        static constexpr int kCorners[3] = {0, 1, 3};
+        testPixels(r, bounded, q, kCorners, p1, p2, p4, t0);
+      }
+    }
+    if (k1) {  // (V2, V3, V4)
+      const PixelRect r =
+          bounded ? clipRect(std::min({qx[1], qx[2], qx[3]}), std::max({qx[1], qx[2], qx[3]}),
+                             std::min({qy[1], qy[2], qy[3]}), std::max({qy[1], qy[2], qy[3]}), live)
+                  : triangleBoxRect(p2, p3, p4);
+      if (!r.empty()) {
+        static constexpr int kCorners[3] = {1, 2, 3};
+        testPixels(r, bounded, q, kCorners, p2, p3, p4, t0 + 1);
+      }
+    }
+  };
+
+  const int cells_y = levels[0].height;
+  while (sp > 0) {
+    const Entry e = stack[--sp];
+    const Level& level = levels[static_cast<size_t>(e.level)];
+    const Box& b = level.boxes[static_cast<size_t>(e.y) * level.width + e.x];
+    if (isEmpty(b)) {
+      continue;
+    }
+    const PixelRect r = boxRect(b.lo, b.hi);
+    if (r.empty()) {
+      continue;
+    }
+    if (e.level > 1) {
+      const Level& child = levels[static_cast<size_t>(e.level - 1)];
+      const int x_end = std::min(2 * e.x + 2, child.width);
+      const int y_end = std::min(2 * e.y + 2, child.height);
+      for (int y = 2 * e.y; y < y_end; ++y) {
+        for (int x = 2 * e.x; x < x_end; ++x) {
+          stack[sp++] = {e.level - 1, x, y};
+        }
+      }
+      continue;
+    }
+    // A block of up to 2 x 2 cells: project its up to 3 x 3 vertices once.
+    const int x0 = 2 * e.x, y0 = 2 * e.y;
+    const int nx = std::min(2, cells_x - x0), ny = std::min(2, cells_y - y0);
+    float vqx[3][3], vqy[3][3];
+    bool vnear[3][3], vpos[3][3];
+    for (int j = 0; j <= ny; ++j) {
+      for (int i = 0; i <= nx; ++i) {
+        const float* pv = projective + 4 * ((y0 + j) * w + x0 + i);  // 1/z, x/z, y/z, z
+        vnear[j][i] = !(std::abs(pv[3]) > kMinProjectedZ);
+        vpos[j][i] = pv[3] > 0.0f;
+        vqx[j][i] = ax + bx * (cx * pv[0] - pv[1]);
+        vqy[j][i] = ay + by * (cy * pv[0] - pv[2]);
+      }
+    }
+    for (int j = 0; j < ny; ++j) {
+      for (int i = 0; i < nx; ++i) {
+        // V1 = (u, v), V2 = (u+1, v), V3 = (u+1, v+1), V4 = (u, v+1).
+        const float qx[4] = {vqx[j][i], vqx[j][i + 1], vqx[j + 1][i + 1], vqx[j + 1][i]};
+        const float qy[4] = {vqy[j][i], vqy[j][i + 1], vqy[j + 1][i + 1], vqy[j + 1][i]};
+        const bool near = vnear[j][i] || vnear[j][i + 1] || vnear[j + 1][i + 1] || vnear[j + 1][i];
+        const int side = vpos[j][i] + vpos[j][i + 1] + vpos[j + 1][i + 1] + vpos[j + 1][i];
+        // Vertices on both sides of the lens plane: unbounded projection.
+        cellTriangles(x0 + i, y0 + j, qx, qy, !near && (side == 0 || side == 4));
+      }
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (hit[i] == 0) {
+      hits.t[i] = kInf;
+      hits.prim[i] = 0;
+      hits.u[i] = hits.v[i] = 0.0f;
+    }
+  }
+}
+
+}  // namespace
+
+bool tracerLoopsAvailable(TracerLoops loops) {
+  if (loops != TracerLoops::Avx2) {
+    return true;
+  }
+#if LENSLET_TRACER_HAS_AVX2
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
+
+const char* tracerLoopsName(TracerLoops loops) {
+  switch (loops) {
+    case TracerLoops::Auto:
+      return "auto";
+    case TracerLoops::Baseline:
+      return "baseline";
+    case TracerLoops::Avx2:
+      return "avx2";
+  }
+  return "?";
+}
+
+HeightFieldTracer::HeightFieldTracer(TracerLoops loops) {
+  if (!tracerLoopsAvailable(loops)) {
+    throw std::invalid_argument(std::string("HeightFieldTracer: loops \"") +
+                                tracerLoopsName(loops) + "\" cannot run on this CPU or build");
+  }
+  if (loops == TracerLoops::Auto) {
+    loops = tracerLoopsAvailable(TracerLoops::Avx2) ? TracerLoops::Avx2 : TracerLoops::Baseline;
+  }
+  loops_ = loops;
+}
+
+void HeightFieldTracer::setMesh(const GridMesh& mesh) {
+  mesh_ = &mesh;
+  const int cw = mesh.width - 1, ch = mesh.height - 1;
+  if (cw < 1 || ch < 1) {
+    levels_.clear();
+    mesh_ = nullptr;
+    return;
+  }
+  // Level sizes down to one box.
+  size_t count = 1;
+  for (int lw = cw, lh = ch; lw > 1 || lh > 1; lw = (lw + 1) / 2, lh = (lh + 1) / 2) {
+    ++count;
+  }
+  levels_.resize(count);
+  for (size_t l = 0, lw = static_cast<size_t>(cw), lh = static_cast<size_t>(ch); l < count;
+       ++l, lw = (lw + 1) / 2, lh = (lh + 1) / 2) {
+    levels_[l].width = static_cast<int>(lw);
+    levels_[l].height = static_cast<int>(lh);
+    levels_[l].boxes.resize(lw * lh);
+  }
+  // Projections through a lens centre need 1 / z, x / z, y / z per vertex.
+  const size_t vertices = mesh.vertexCount();
+  projective_.resize(4 * vertices);
+  for (size_t i = 0; i < vertices; ++i) {
+    const float* p = mesh.positions.data() + 3 * i;
+    const float iz = 1.0f / (p[2] != 0.0f ? p[2] : 1.0f);
+    projective_[4 * i] = iz;
+    projective_[4 * i + 1] = p[0] * iz;
+    projective_[4 * i + 2] = p[1] * iz;
+    projective_[4 * i + 3] = p[2];
+  }
+  // Level 0: each cell's kept triangles, padded.
+  const float* pos = mesh.positions.data();
+  const uint8_t* kept = mesh.triangle_kept.data();
+  const int w = mesh.width;
+  Level& cells = levels_[0];
+  for (int y = 0; y < ch; ++y) {
+    for (int x = 0; x < cw; ++x) {
+      const size_t cell = static_cast<size_t>(y) * cw + x;
+      const bool k0 = kept[2 * cell] != 0, k1 = kept[2 * cell + 1] != 0;
+      Box b = emptyBox();
+      if (k0 || k1) {
+        const int v1 = y * w + x;
+        const float* p1 = pos + 3 * v1;
+        const float* p2 = p1 + 3;
+        const float* p4 = p1 + 3 * w;
+        const float* p3 = p4 + 3;
+        b = Box{{p2[0], p2[1], p2[2]}, {p2[0], p2[1], p2[2]}};
+        extend(b, p4);
+        if (k0) {
+          extend(b, p1);
+        }
+        if (k1) {
+          extend(b, p3);
+        }
+        for (int a = 0; a < 3; ++a) {
+          const float pad = kPadAbs + kPadRel * std::max(std::abs(b.lo[a]), std::abs(b.hi[a]));
+          b.lo[a] -= pad;
+          b.hi[a] += pad;
+        }
+      }
+      cells.boxes[cell] = b;
+    }
+  }
+  // Upper levels: unions of up to 2 x 2 children.
+  for (size_t l = 1; l < count; ++l) {
+    const Level& below = levels_[l - 1];
+    Level& here = levels_[l];
+    for (int y = 0; y < here.height; ++y) {
+      for (int x = 0; x < here.width; ++x) {
+        Box b = emptyBox();
+        for (int cy = 2 * y; cy < std::min(2 * y + 2, below.height); ++cy) {
+          for (int cx = 2 * x; cx < std::min(2 * x + 2, below.width); ++cx) {
+            const Box& c = below.boxes[static_cast<size_t>(cy) * below.width + cx];
+            if (isEmpty(c)) {
+              continue;
+            }
+            if (isEmpty(b)) {
+              b = c;
+              continue;
+            }
+            for (int a = 0; a < 3; ++a) {
+              b.lo[a] = std::min(b.lo[a], c.lo[a]);
+              b.hi[a] = std::max(b.hi[a], c.hi[a]);
+            }
+          }
+        }
+        here.boxes[static_cast<size_t>(y) * here.width + x] = b;
+      }
+    }
+  }
+}
+
+void HeightFieldTracer::intersect(const RayPacket16& rays, HitPacket16& hits) const {
+  if (empty()) {
+    for (int k = 0; k < kPacket; ++k) {
+      hits.t[k] = kInf;
+      hits.prim[k] = 0;
+      hits.u[k] = hits.v[k] = 0.0f;
+    }
+    return;
+  }
+  if (loops_ == TracerLoops::Avx2) {
+    intersectAvx2(rays, hits);
+  } else {
+    intersectBaseline(rays, hits);
+  }
+}
+
+void HeightFieldTracer::intersectBaseline(const RayPacket16& rays, HitPacket16& hits) const {
+  traceLoops<kLanesPerTrace>(levels_, *mesh_, rays, hits);
+}
+
+void HeightFieldTracer::intersectLens(const LensRays& rays, LensHits& hits) const {
+  if (empty()) {
+    hits.resize(static_cast<size_t>(rays.width) * static_cast<size_t>(rays.height));
+    return;
+  }
+  if (loops_ == TracerLoops::Avx2) {
+    intersectLensAvx2(rays, hits);
+  } else {
+    intersectLensBaseline(rays, hits);
+  }
+}
+
+void HeightFieldTracer::intersectLensBaseline(const LensRays& rays, LensHits& hits) const {
+  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
+}
+
+#if LENSLET_TRACER_HAS_AVX2
+LENSLET_TARGET_AVX2 void HeightFieldTracer::intersectLensAvx2(const LensRays& rays,
+                                                              LensHits& hits) const {
+  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
+}
+#else
+void HeightFieldTracer::intersectLensAvx2(const LensRays& rays, LensHits& hits) const {
+  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
+}
+#endif
+
+#if LENSLET_TRACER_HAS_AVX2
+LENSLET_TARGET_AVX2 void HeightFieldTracer::intersectAvx2(const RayPacket16& rays,
+                                                          HitPacket16& hits) const {
+  traceLoops<kLanesPerTrace>(levels_, *mesh_, rays, hits);
+}
+#else
+void HeightFieldTracer::intersectAvx2(const RayPacket16& rays, HitPacket16& hits) const {
+  traceLoops<kLanesPerTrace>(levels_, *mesh_, rays, hits);
+}
+#endif
+
+}  // namespace lenslet
