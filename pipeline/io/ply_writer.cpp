@@ -196,7 +196,7 @@ Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_na
       static_cast<size_t>(faces) > kMaxCount) {
     return Error::io(
         fmt::format("PLY mesh '{}': header lacks valid 'element vertex N' / 'element face M' lines",
-                    source_name)};
+                    source_name));
   }
   std::vector<std::string> expected;
   {
@@ -211,7 +211,7 @@ Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_na
     return Error::io(fmt::format(
         "PLY mesh '{}': header is not the binary_little_endian x y z / red green blue / "
         "vertex_indices layout that writePlyMesh writes",
-        source_name)};
+        source_name));
   }
 
   const size_t n = static_cast<size_t>(vertices), m = static_cast<size_t>(faces);
@@ -220,7 +220,7 @@ Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_na
     return Error::io(
         fmt::format("PLY mesh '{}': body has {} bytes, expected {} for {} vertices and "
                     "{} faces",
-                    source_name, data.size() - body, expected_bytes, n, m)};
+                    source_name, data.size() - body, expected_bytes, n, m));
   }
 
   PlyMesh mesh;
@@ -248,7 +248,7 @@ Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_na
         return Error::io(
             fmt::format("PLY mesh '{}': face {} has vertex index {}, but there are {} "
                         "vertices",
-                        source_name, f, index, n)};
+                        source_name, f, index, n));
       }
       mesh.triangles.push_back(static_cast<uint32_t>(index));
     }
