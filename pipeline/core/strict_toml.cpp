@@ -91,6 +91,49 @@ std::string quotedList(const std::vector<std::string_view>& names) {
   return s;
 }
 
+// "0.1 .. 50 (mm)", ">= 0", "> 0 and <= 1", "any finite number".
+std::string rangeText(double lo, double hi, std::string_view unit, bool above_lo = false) {
+  std::string s;
+  const bool has_lo = std::isfinite(lo);
+  const bool has_hi = std::isfinite(hi);
+  if (above_lo) {
+    s = "> " + formatTomlNumber(lo);
+    if (has_hi) {
+      s.append(" and <= ").append(formatTomlNumber(hi));
+    }
+  } else if (has_lo && has_hi) {
+    s = formatTomlNumber(lo) + " .. " + formatTomlNumber(hi);
+  } else if (has_lo) {
+    s = ">= " + formatTomlNumber(lo);
+  } else if (has_hi) {
+    s = "<= " + formatTomlNumber(hi);
+  } else {
+    s = "any finite number";
+  }
+  if (!unit.empty()) {
+    s.append(" (").append(unit).append(")");
+  }
+  return s;
+}
+
+// "a number in 0.1 .. 50 (mm)", "a number > 0", "a finite number".
+std::string numberText(double lo, double hi, std::string_view unit, bool above_lo = false) {
+  if (!above_lo && !std::isfinite(lo) && !std::isfinite(hi)) {
+    return unit.empty() ? "a finite number" : "a finite number (" + std::string(unit) + ")";
+  }
+  const bool between = !above_lo && std::isfinite(lo) && std::isfinite(hi);
+  return (between ? "a number in " : "a number ") + rangeText(lo, hi, unit, above_lo);
+}
+
+// Integer bounds as integers (INT64_MAX does not survive a double).
+std::string integerRange(int64_t lo, int64_t hi, std::string_view unit) {
+  std::string s = std::to_string(lo) + " .. " + std::to_string(hi);
+  if (!unit.empty()) {
+    s.append(" (").append(unit).append(")");
+  }
+  return s;
+}
+
 std::string element(const std::string& dotted_key, size_t index0) {
   return dotted_key + "[" + std::to_string(index0 + 1) + "]";  // indices count from 1
 }
@@ -242,7 +285,7 @@ std::optional<int64_t> TomlReader::integer(std::string_view key, int64_t lo, int
   if (node == nullptr) {
     return std::nullopt;
   }
-  const std::string range = formatTomlRange(static_cast<double>(lo), static_cast<double>(hi), unit);
+  const std::string range = integerRange(lo, hi, unit);
   const auto* v = node->as_integer();
   if (v == nullptr) {
     failType(*node, dotted(key), "an integer in " + range);
@@ -256,12 +299,11 @@ std::optional<int64_t> TomlReader::integer(std::string_view key, int64_t lo, int
 }
 
 std::optional<double> TomlReader::number(std::string_view key, double lo, double hi,
-                                         std::string_view unit) {
+                                         std::string_view unit, bool above_lo) {
   const toml::node* node = take(key);
   if (node == nullptr) {
     return std::nullopt;
   }
-  const std::string range = formatTomlRange(lo, hi, unit);
   std::optional<double> x;
   if (const auto* f = node->as_floating_point()) {
     x = f->get();
@@ -269,14 +311,23 @@ std::optional<double> TomlReader::number(std::string_view key, double lo, double
     x = static_cast<double>(i->get());
   }
   if (!x) {
-    failType(*node, dotted(key), "a number in " + range);
+    failType(*node, dotted(key), numberText(lo, hi, unit, above_lo));
     return std::nullopt;
   }
-  if (!(*x >= lo && *x <= hi)) {  // NaN is out of range too
-    failNode(*node, dotted(key), "out of range; allowed " + range);
+  // Written so that NaN is out of range too.
+  if (!std::isfinite(*x) || !((above_lo ? *x > lo : *x >= lo) && *x <= hi)) {
+    failNode(*node, dotted(key), "out of range; allowed " + rangeText(lo, hi, unit, above_lo));
     return std::nullopt;
   }
   return x;
+}
+
+bool TomlReader::getPositive(std::string_view key, double& out, double hi, std::string_view unit) {
+  const std::optional<double> v = number(key, 0.0, hi, unit, true);
+  if (v) {
+    out = *v;
+  }
+  return v.has_value();
 }
 
 bool TomlReader::get(std::string_view key, bool& out) {
@@ -347,12 +398,15 @@ std::optional<std::vector<double>> TomlReader::numbers(std::string_view key, siz
   if (node == nullptr) {
     return std::nullopt;
   }
-  const std::string range = formatTomlRange(lo, hi, unit);
+  const std::string range = rangeText(lo, hi, unit);
   const std::string count = min_size == max_size
                                 ? std::to_string(min_size)
                                 : std::to_string(min_size) + " to " + std::to_string(max_size);
+  const bool bounded = std::isfinite(lo) || std::isfinite(hi);
   const std::string allowed =
-      "an array of " + count + (integral ? " integers" : " numbers") + ", each in " + range;
+      "an array of " + count + (integral ? " integers" : " numbers") +
+      (bounded ? (std::isfinite(lo) && std::isfinite(hi) ? ", each in " : ", each ") + range
+               : std::string());
   const toml::array* a = node->as_array();
   if (a == nullptr) {
     failType(*node, dotted(key), allowed);
@@ -373,10 +427,11 @@ std::optional<std::vector<double>> TomlReader::numbers(std::string_view key, siz
       x = f->get();
     }
     if (!x) {
-      failType(e, element(dotted(key), k), (integral ? "an integer in " : "a number in ") + range);
+      failType(e, element(dotted(key), k),
+               integral ? "an integer in " + range : numberText(lo, hi, unit));
       return std::nullopt;
     }
-    if (!(*x >= lo && *x <= hi)) {
+    if (!std::isfinite(*x) || !(*x >= lo && *x <= hi)) {
       failNode(e, element(dotted(key), k), "out of range; allowed " + range);
       return std::nullopt;
     }

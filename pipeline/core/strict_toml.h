@@ -44,6 +44,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <initializer_list>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -86,7 +87,8 @@ class TomlReader {
   std::string dotted(std::string_view key) const;
 
   // Numbers. Integral outputs take TOML integers only; floating outputs take
-  // integers too (pitch_mm = 5 is as natural as 5.0). NaN is out of range.
+  // integers too (pitch_mm = 5 is as natural as 5.0) and must be finite (NaN
+  // and infinity are out of every range); an infinite bound is no bound.
   // `unit` is shown after the range: "mm", "px; -1 = centred".
   template <typename T>
   requires(std::is_arithmetic_v<T> &&
@@ -110,6 +112,9 @@ class TomlReader {
       return v.has_value();
     }
   }
+  // A number above 0 (not 0 itself) and at most `hi`.
+  bool getPositive(std::string_view key, double& out,
+                   double hi = std::numeric_limits<double>::infinity(), std::string_view unit = {});
   bool get(std::string_view key, bool& out);
   bool get(std::string_view key, std::string& out, TomlEmpty empty = TomlEmpty::Allowed);
 
@@ -209,7 +214,8 @@ class TomlReader {
   const toml::node* take(std::string_view key);
   std::optional<int64_t> integer(std::string_view key, int64_t lo, int64_t hi,
                                  std::string_view unit);
-  std::optional<double> number(std::string_view key, double lo, double hi, std::string_view unit);
+  std::optional<double> number(std::string_view key, double lo, double hi, std::string_view unit,
+                               bool above_lo = false);
   std::optional<size_t> choose(std::string_view key, const std::vector<std::string_view>& names);
   std::optional<std::vector<double>> numbers(std::string_view key, size_t min_size, size_t max_size,
                                              double lo, double hi, std::string_view unit,
