@@ -17,6 +17,7 @@
 #include "hal/replay/recording_layout.h"
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
+#include "pipeline/core/text_file.h"
 
 namespace lenslet::hal::replay {
 namespace {
@@ -61,17 +62,11 @@ bool isInside(std::string_view file, std::string_view subfolder) {
 
 // The whole file, unchanged (color_as_sent is kept as the camera sent it).
 Result<std::vector<uint8_t>> readBytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return Error::configuration(fmt::format("color_as_sent file '{}' cannot be opened: {}",
-                                            path.string(), std::strerror(errno)));
+  Result<std::string> text = readTextFile(path, "color_as_sent file");
+  if (!text) {
+    return text.error();
   }
-  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)),
-                             std::istreambuf_iterator<char>());
-  if (in.bad()) {
-    return Error::configuration(fmt::format("color_as_sent file '{}': read error", path.string()));
-  }
-  return bytes;
+  return std::vector<uint8_t>(text->begin(), text->end());
 }
 
 }  // namespace

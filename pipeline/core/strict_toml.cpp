@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <sstream>
+#include <system_error>
 #include <utility>
 
 #include "pipeline/core/toml_names.h"
@@ -156,20 +157,59 @@ const std::string& TomlReader::source() const {
 }
 
 std::string TomlReader::dotted(std::string_view key) const {
+  if (array_ != nullptr) {
+    return path_ + "[" + std::string(key) + "]";
+  }
   return joinTomlKey(path_, key);
 }
 
+const toml::node* TomlReader::lookup(std::string_view key) const {
+  if (array_ != nullptr) {
+    size_t index = 0;
+    const auto [end, ec] = std::from_chars(key.data(), key.data() + key.size(), index);
+    if (ec != std::errc() || end != key.data() + key.size() || index < 1) {
+      return nullptr;
+    }
+    return array_->get(index - 1);
+  }
+  return table_ ? table_->get(key) : nullptr;
+}
+
+TomlReader TomlReader::array(std::string_view key, size_t min_size, size_t max_size,
+                             std::string_view allowed) {
+  const toml::node* node = take(key);
+  const toml::array* a = node ? node->as_array() : nullptr;
+  if (node != nullptr && a == nullptr) {
+    failType(*node, dotted(key), allowed);
+  } else if (a != nullptr && (a->size() < min_size || a->size() > max_size)) {
+    failNode(*node, dotted(key),
+             "wrong length (" + std::to_string(a->size()) + " elements); allowed " +
+                 std::string(allowed));
+    a = nullptr;
+  }
+  TomlReader reader(nullptr, state_, dotted(key),
+                    a ? Position{a->source().begin.line, a->source().begin.column} : position_);
+  reader.array_ = failed() ? nullptr : a;
+  return reader;
+}
+
+void TomlReader::failType(std::string_view key, std::string_view allowed) {
+  if (const toml::node* node = lookup(key)) {
+    failType(*node, dotted(key), allowed);
+  }
+}
+
 bool TomlReader::has(std::string_view key) const {
-  return table_ != nullptr && table_->contains(key);
+  return lookup(key) != nullptr;
 }
 
 uint32_t TomlReader::lineOf(std::string_view key) const {
-  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  const toml::node* node = lookup(key);
   return node ? node->source().begin.line : 0;
 }
 
 toml::node_type TomlReader::typeOf(std::string_view key) const {
-  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  const toml::node* node = lookup(key);
   return node ? node->type() : toml::node_type::none;
 }
 
@@ -222,7 +262,7 @@ void TomlReader::failType(const toml::node& node, const std::string& dotted_key,
 }
 
 void TomlReader::fail(std::string_view key, std::string_view problem) {
-  const toml::node* node = table_ ? table_->get(key) : nullptr;
+  const toml::node* node = lookup(key);
   if (node == nullptr) {
     return record(position_, dotted(key), {}, problem);
   }
@@ -248,10 +288,10 @@ const toml::node* TomlReader::take(std::string_view key) {
   if (std::find(known_.begin(), known_.end(), key) == known_.end()) {
     known_.emplace_back(key);
   }
-  if (table_ == nullptr || failed()) {
+  if (failed()) {
     return nullptr;
   }
-  const toml::node* node = table_->get(key);
+  const toml::node* node = lookup(key);
   if (node != nullptr) {
     state_->reads[dotted(key)] = Read{{node->source().begin.line, node->source().begin.column},
                                       node->is_table() ? std::string() : formatTomlValue(*node)};
@@ -265,6 +305,13 @@ void TomlReader::skip(std::string_view key) {
 
 std::vector<std::string> TomlReader::keys() const {
   std::vector<std::pair<std::pair<uint32_t, uint32_t>, std::string>> found;
+  if (array_ != nullptr) {
+    std::vector<std::string> names;
+    for (size_t k = 0; k < array_->size(); ++k) {
+      names.push_back(std::to_string(k + 1));
+    }
+    return names;
+  }
   if (table_ != nullptr) {
     for (const auto& [k, node] : *table_) {
       found.push_back({{k.source().begin.line, k.source().begin.column}, std::string(k.str())});
@@ -393,19 +440,21 @@ bool TomlReader::choice(std::string_view key, std::initializer_list<std::string_
 
 std::optional<std::vector<double>> TomlReader::numbers(std::string_view key, size_t min_size,
                                                        size_t max_size, double lo, double hi,
-                                                       std::string_view unit, bool integral) {
+                                                       std::string_view unit, bool integral,
+                                                       bool above_lo) {
   const toml::node* node = take(key);
   if (node == nullptr) {
     return std::nullopt;
   }
-  const std::string range = rangeText(lo, hi, unit);
+  const std::string range = rangeText(lo, hi, unit, above_lo);
   const std::string count = min_size == max_size
                                 ? std::to_string(min_size)
                                 : std::to_string(min_size) + " to " + std::to_string(max_size);
-  const bool bounded = std::isfinite(lo) || std::isfinite(hi);
+  const bool bounded = above_lo || std::isfinite(lo) || std::isfinite(hi);
   const std::string allowed =
       "an array of " + count + (integral ? " integers" : " numbers") +
-      (bounded ? (std::isfinite(lo) && std::isfinite(hi) ? ", each in " : ", each ") + range
+      (bounded ? (!above_lo && std::isfinite(lo) && std::isfinite(hi) ? ", each in " : ", each ") +
+                     range
                : std::string());
   const toml::array* a = node->as_array();
   if (a == nullptr) {
@@ -428,10 +477,10 @@ std::optional<std::vector<double>> TomlReader::numbers(std::string_view key, siz
     }
     if (!x) {
       failType(e, element(dotted(key), k),
-               integral ? "an integer in " + range : numberText(lo, hi, unit));
+               integral ? "an integer in " + range : numberText(lo, hi, unit, above_lo));
       return std::nullopt;
     }
-    if (!std::isfinite(*x) || !(*x >= lo && *x <= hi)) {
+    if (!std::isfinite(*x) || !((above_lo ? *x > lo : *x >= lo) && *x <= hi)) {
       failNode(e, element(dotted(key), k), "out of range; allowed " + range);
       return std::nullopt;
     }
@@ -503,7 +552,7 @@ bool TomlReader::require(std::string_view key, std::string_view hint) {
   if (std::find(known_.begin(), known_.end(), key) == known_.end()) {
     known_.emplace_back(key);
   }
-  if (has(key) || table_ == nullptr || failed()) {
+  if (has(key) || !present() || failed()) {
     return has(key);
   }
   std::string problem = "missing";

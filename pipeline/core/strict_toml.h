@@ -74,7 +74,7 @@ class TomlReader {
   // table's dotted name ("" for a document's root, "camera.sim").
   TomlReader(const toml::table* table, std::string source, std::string path = {});
 
-  bool present() const { return table_ != nullptr; }
+  bool present() const { return table_ != nullptr || array_ != nullptr; }
   // Whether the file gives the key (it is not read by this).
   bool has(std::string_view key) const;
   // The line of the key's value (0 when absent), to choose which of two
@@ -161,6 +161,16 @@ class TomlReader {
     std::copy(v.begin(), v.end(), out.begin());
     return true;
   }
+  // An array of exactly N numbers, each above 0.
+  template <size_t N>
+  bool getPositive(std::string_view key, std::array<double, N>& out, std::string_view unit = {}) {
+    const std::optional<std::vector<double>> v =
+        numbers(key, N, N, 0.0, std::numeric_limits<double>::infinity(), unit, false, true);
+    if (v) {
+      std::copy(v->begin(), v->end(), out.begin());
+    }
+    return v.has_value();
+  }
   bool get(std::string_view key, std::vector<std::string>& out);
 
   // A sub-table: a reader over nothing when absent (or after an error).
@@ -168,6 +178,13 @@ class TomlReader {
   // An array of tables ([[key]]), one reader an element, named key[1],
   // key[2], ...; empty when absent. Each reader must be finished.
   std::vector<TomlReader> tables(std::string_view key);
+
+  // An array of min_size .. max_size values of any types, read as a table
+  // whose keys are "1", "2", ... (named key[1], key[2], ...): for arrays of
+  // values that are not all numbers or strings, such as colours. `allowed`
+  // says what the array must be ("an array of 2 colours").
+  TomlReader array(std::string_view key, size_t min_size, size_t max_size,
+                   std::string_view allowed);
 
   // Fails with "<key>: missing[ (<hint>)]" at the table when it is absent.
   bool require(std::string_view key, std::string_view hint = {});
@@ -184,6 +201,9 @@ class TomlReader {
   // A problem across keys, at a key this table gives (or at the table when
   // the file leaves the key out): "<key> = <value>: <problem>".
   void fail(std::string_view key, std::string_view problem);
+  // "<key> = <value>: wrong type (<its type>); allowed <allowed>", for a key
+  // whose value may have one of several types.
+  void failType(std::string_view key, std::string_view allowed);
   // A problem with the table as a whole: "<path>: <problem>".
   void failTable(std::string_view problem);
   // A problem at the first of `dotted_keys` (full names, any table) that
@@ -211,6 +231,7 @@ class TomlReader {
   TomlReader(const toml::table* table, std::shared_ptr<State> state, std::string path,
              Position position);
 
+  const toml::node* lookup(std::string_view key) const;
   const toml::node* take(std::string_view key);
   std::optional<int64_t> integer(std::string_view key, int64_t lo, int64_t hi,
                                  std::string_view unit);
@@ -219,7 +240,7 @@ class TomlReader {
   std::optional<size_t> choose(std::string_view key, const std::vector<std::string_view>& names);
   std::optional<std::vector<double>> numbers(std::string_view key, size_t min_size, size_t max_size,
                                              double lo, double hi, std::string_view unit,
-                                             bool integral);
+                                             bool integral, bool above_lo = false);
   void failNode(const toml::node& node, const std::string& dotted_key, std::string_view problem);
   void failType(const toml::node& node, const std::string& dotted_key, std::string_view allowed);
   void record(Position position, const std::string& dotted_key, const std::string& value,
@@ -227,6 +248,7 @@ class TomlReader {
   std::string knownList() const;
 
   const toml::table* table_;
+  const toml::array* array_ = nullptr;  // set: a reader over an array (array())
   std::shared_ptr<State> state_;
   std::string path_;
   Position position_;

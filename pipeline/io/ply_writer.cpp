@@ -17,6 +17,8 @@
 
 #include <fmt/format.h>
 
+#include "pipeline/core/text_file.h"
+
 namespace lenslet {
 
 namespace {
@@ -144,17 +146,12 @@ Status writePlyMesh(const std::filesystem::path& path, std::span<const float> xy
 }
 
 Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return Error::io(
-        fmt::format("cannot open PLY mesh '{}': {}", path.string(), std::strerror(errno)));
+  // A file Lenslet wrote itself: a failure to read it is I/O, not configuration.
+  Result<std::string> contents = readTextFile(path, "PLY mesh", ErrorKind::Io);
+  if (!contents) {
+    return contents.error();
   }
-  std::ostringstream contents;
-  contents << in.rdbuf();
-  const std::string data = std::move(contents).str();
-  if (in.bad()) {
-    return Error::io(fmt::format("cannot read PLY mesh '{}'", path.string()));
-  }
+  const std::string& data = *contents;
 
   constexpr std::string_view kEnd = "end_header\n";
   const size_t end = data.find(kEnd);

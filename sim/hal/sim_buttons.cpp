@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "hal/settings_reader.h"
+#include "pipeline/core/text_file.h"
 
 namespace lenslet::sim {
 namespace {
@@ -127,13 +128,11 @@ Result<std::vector<ButtonScriptEvent>> parseButtonScript(std::string_view text,
 }
 
 Result<std::vector<ButtonScriptEvent>> loadButtonScript(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return Error::configuration(path.string() + ": cannot open the button script");
+  Result<std::string> text = readTextFile(path, "button script");
+  if (!text) {
+    return text.error();
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parseButtonScript(text.str(), path.string());
+  return parseButtonScript(*text, path.string());
 }
 
 SimButtons::SimButtons(hal::Clock& clock, SimButtonsOptions options)

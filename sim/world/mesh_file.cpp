@@ -14,6 +14,8 @@
 
 #include <fmt/format.h>
 
+#include "pipeline/core/text_file.h"
+
 namespace lenslet::sim {
 
 namespace {
@@ -632,17 +634,11 @@ Result<MeshData> loadMeshFile(const std::filesystem::path& path) {
     return Error::configuration(fmt::format(
         "mesh file '{}': unknown extension '{}' (use .ply or .obj)", path.string(), extension));
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return Error::configuration(
-        fmt::format("cannot open mesh file '{}': {}", path.string(), std::strerror(errno)));
+  Result<std::string> bytes = readTextFile(path, "mesh file");
+  if (!bytes) {
+    return bytes.error();
   }
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  if (in.bad()) {
-    return Error::configuration(fmt::format("cannot read mesh file '{}'", path.string()));
-  }
-  const std::string data = bytes.str();
+  const std::string& data = *bytes;
   return extension == ".ply" ? parsePly(data, path.string()) : parseObj(data, path.string());
 }
 

@@ -214,19 +214,19 @@ TEST(CameraFile, RefusesUnknownKeyNamingFileLineAndKey) {
 TEST(CameraFile, RefusesUnknownTable) {
   const std::string message = errorOf(validWith("[color]", "[colour]"));
   EXPECT_TRUE(hasText(message, "bad.toml:10:"));
-  EXPECT_TRUE(hasText(message, "unknown table 'colour'"));
+  EXPECT_TRUE(hasText(message, "colour: unknown table"));
 }
 
 TEST(CameraFile, RefusesUnknownTopLevelKey) {
   const std::string message = errorOf(std::string("serial = 5\n") + kValid);
   EXPECT_TRUE(hasText(message, "bad.toml:1:"));
-  EXPECT_TRUE(hasText(message, "'serial'"));
+  EXPECT_TRUE(hasText(message, "serial = 5: unknown key"));
 }
 
 TEST(CameraFile, RefusesMissingFx) {
   const std::string message = errorOf(validWith("fx = 364.42\n", ""));
   EXPECT_TRUE(hasText(message, "bad.toml:2:"));  // the [depth] header
-  EXPECT_TRUE(hasText(message, "missing required key 'depth.fx'"));
+  EXPECT_TRUE(hasText(message, "depth.fx: missing"));
 }
 
 TEST(CameraFile, RefusesMissingTable) {
@@ -240,51 +240,53 @@ TEST(CameraFile, RefusesWrongTypes) {
   {
     const std::string message = errorOf(validWith("fx = 364.42", "fx = \"364.42\""));
     EXPECT_TRUE(hasText(message, "bad.toml:5:"));
-    EXPECT_TRUE(hasText(message, "'depth.fx'"));
-    EXPECT_TRUE(hasText(message, "must be a number, found a string"));
+    EXPECT_TRUE(hasText(message, "depth.fx = \"364.42\""));
+    EXPECT_TRUE(hasText(message, "wrong type (a string); allowed a number"));
   }
   {
     const std::string message = errorOf(validWith("width = 1920", "width = 1920.0"));
     EXPECT_TRUE(hasText(message, "bad.toml:11:"));
-    EXPECT_TRUE(hasText(message, "'color.width'"));
-    EXPECT_TRUE(hasText(message, "must be an integer, found a float"));
+    EXPECT_TRUE(hasText(message, "color.width = 1920.0"));
+    EXPECT_TRUE(hasText(message, "wrong type (a float); allowed an integer"));
   }
   {
     const std::string message =
         errorOf(validWith("description = \"test camera\"", "description = 3"));
     EXPECT_TRUE(hasText(message, "bad.toml:1:"));
-    EXPECT_TRUE(hasText(message, "'description'"));
+    EXPECT_TRUE(hasText(message, "description = 3"));
   }
   {
     const std::string message = errorOf(validWith("[depth]", "[[depth]]"));
     EXPECT_TRUE(hasText(message, "bad.toml:2:"));
-    EXPECT_TRUE(hasText(message, "'depth' must be a table, found an array"));
+    EXPECT_TRUE(hasText(message, "depth = "));
+    EXPECT_TRUE(hasText(message, "wrong type (an array); allowed a table"));
   }
   {
     const std::string message = errorOf(validWith("0.001, 0.002, 0.05]", "0.001, true, 0.05]"));
     EXPECT_TRUE(hasText(message, "bad.toml:9:"));
-    EXPECT_TRUE(hasText(message, "'depth.distortion[3]'"));
+    EXPECT_TRUE(hasText(message, "depth.distortion[4] = true"));
   }
 }
 
 TEST(CameraFile, RefusesImpossibleValues) {
-  EXPECT_TRUE(
-      hasText(errorOf(validWith("width = 512", "width = 0")), "bad.toml:3: key 'depth.width'"));
+  EXPECT_TRUE(hasText(errorOf(validWith("width = 512", "width = 0")),
+                      "bad.toml:3:9: depth.width = 0: out of range; allowed 1 .. 65535"));
   EXPECT_TRUE(hasText(errorOf(validWith("height = 424", "height = -424")),
-                      "bad.toml:4: key 'depth.height'"));
-  EXPECT_TRUE(
-      hasText(errorOf(validWith("fy = 364", "fy = 0")), "bad.toml:6: key 'depth.fy' must be > 0"));
+                      "bad.toml:4:10: depth.height = -424: out of range"));
+  EXPECT_TRUE(hasText(errorOf(validWith("fy = 364", "fy = 0")),
+                      "bad.toml:6:6: depth.fy = 0: out of range; allowed > 0"));
   EXPECT_TRUE(hasText(errorOf(validWith("fx = 1081.372", "fx = -1081.372")),
-                      "bad.toml:13: key 'color.fx' must be > 0"));
-  EXPECT_TRUE(hasText(errorOf(validWith("cx = 263.35", "cx = nan")), "'depth.cx' must be finite"));
+                      "bad.toml:13:6: color.fx = -1081.372: out of range; allowed > 0"));
+  EXPECT_TRUE(hasText(errorOf(validWith("cx = 263.35", "cx = nan")),
+                      "depth.cx = nan: out of range; allowed any finite number"));
 }
 
 TEST(CameraFile, RefusesDistortionOfWrongLength) {
   const std::string message =
       errorOf(validWith("[0.1, -0.2, 0.001, 0.002, 0.05]", "[0.1, -0.2, 0.001]"));
   EXPECT_TRUE(hasText(message, "bad.toml:9:"));
-  EXPECT_TRUE(hasText(message, "'depth.distortion'"));
-  EXPECT_TRUE(hasText(message, "found 3 element(s)"));
+  EXPECT_TRUE(hasText(message, "depth.distortion = [0.1, -0.2, 0.001]"));
+  EXPECT_TRUE(hasText(message, "wrong length (3 elements)"));
 }
 
 TEST(CameraFile, RefusesBadRotation) {
@@ -292,7 +294,7 @@ TEST(CameraFile, RefusesBadRotation) {
     const std::string message =
         errorOf(validWith("[1, 0, 0, 0, 1, 0, 0, 0, 1]", "[1, 0.1, 0, 0, 1, 0, 0, 0, 1]"));
     EXPECT_TRUE(hasText(message, "bad.toml:18:"));
-    EXPECT_TRUE(hasText(message, "'depth_to_color.rotation'"));
+    EXPECT_TRUE(hasText(message, "depth_to_color.rotation = [1, 0.1, 0"));
     EXPECT_TRUE(hasText(message, "not orthonormal"));
   }
   {
@@ -317,7 +319,7 @@ TEST(CameraFile, RefusesBadRotation) {
 TEST(CameraFile, RefusesBadTranslation) {
   const std::string message = errorOf(validWith("[-52.0, 0, 0.5]", "[-52.0, 0]"));
   EXPECT_TRUE(hasText(message, "bad.toml:19:"));
-  EXPECT_TRUE(hasText(message, "'depth_to_color.translation_mm'"));
+  EXPECT_TRUE(hasText(message, "depth_to_color.translation_mm = [-52.0, 0]"));
   EXPECT_TRUE(hasText(message, "3 numbers"));
 }
 

@@ -297,8 +297,8 @@ TEST(UnitConfig, UnknownKeyIsRefused) {
 count_x = 30
 pich_mm = 5
 )",
-              {"test.toml:3:", "unknown key 'lens_array.pich_mm'"});
-  expectError("stray = 1\n", {"test.toml:1:", "unknown key 'stray'"});
+              {"test.toml:3:1: lens_array.pich_mm = 5: unknown key"});
+  expectError("stray = 1\n", {"test.toml:1:1: stray = 1: unknown key"});
 }
 
 TEST(UnitConfig, UnknownTableIsRefused) {
@@ -308,8 +308,8 @@ count_x = 30
 [lens_aray]
 count_y = 30
 )",
-              {"test.toml:4:", "unknown table 'lens_aray'"});
-  expectError("[mapping.extra]\nx = 1\n", {"test.toml:1:", "unknown table 'mapping.extra'"});
+              {"test.toml:4:", "lens_aray: unknown table"});
+  expectError("[mapping.extra]\nx = 1\n", {"test.toml:1:", "mapping.extra: unknown table"});
 }
 
 TEST(UnitConfig, WrongTypeIsRefused) {
@@ -321,17 +321,22 @@ near_mm = 500
 scale = 3
 )",
               {"test.toml:6:",
-               "mapping.scale must be a string, one of \"fill\", \"paper\", "
-               "\"fixed\"; got integer"});
-  expectError("[lens_array]\ncount_x = 30.0\n",
-              {"test.toml:2:", "lens_array.count_x must be an integer", "got float"});
-  expectError("[lens_array]\npitch_mm = \"5\"\n",
-              {"test.toml:2:", "lens_array.pitch_mm must be a number", "got string"});
+               "mapping.scale = 3: wrong type (an integer); allowed a string, one of \"fill\", "
+               "\"paper\", \"fixed\""});
+  expectError(
+      "[lens_array]\ncount_x = 30.0\n",
+      {"test.toml:2:", "lens_array.count_x = 30.0: wrong type (a float); allowed an integer"});
+  expectError(
+      "[lens_array]\npitch_mm = \"5\"\n",
+      {"test.toml:2:", "lens_array.pitch_mm = \"5\": wrong type (a string); allowed a number"});
   expectError("[eia]\nbackground_rgb = [0, 0]\n",
-              {"test.toml:2:", "eia.background_rgb must be an array of 3 integers", "got 2"});
+              {"test.toml:2:",
+               "eia.background_rgb = [0, 0]: wrong length (2 elements); allowed an array of 3 "
+               "integers"});
   expectError("[eia]\nbackground_rgb = [0, 1.5, 0]\n",
-              {"test.toml:2:", "eia.background_rgb[1] must be", "got float"});
-  expectError("lens_array = 5\n", {"test.toml:1:", "lens_array must be a table; got integer"});
+              {"test.toml:2:", "eia.background_rgb[2] = 1.5: wrong type (a float)"});
+  expectError("lens_array = 5\n",
+              {"test.toml:1:", "lens_array = 5: wrong type (an integer); allowed a table"});
 }
 
 TEST(UnitConfig, UnknownChoiceIsRefused) {
@@ -344,18 +349,18 @@ TEST(UnitConfig, OutOfRangeValueIsRefused) {
 [lens_array]
 pitch_mm = -5
 )",
-              {"test.toml:3:", "lens_array.pitch_mm = -5 is out of range; allowed 0.1 .. 50 (mm)"});
+              {"test.toml:3:", "lens_array.pitch_mm = -5: out of range; allowed 0.1 .. 50 (mm)"});
   expectError("[lens_array]\ncount_y = 501\n",
-              {"test.toml:2:", "lens_array.count_y = 501 is out of range; allowed 1 .. 500"});
+              {"test.toml:2:", "lens_array.count_y = 501: out of range; allowed 1 .. 500"});
   expectError("[mapping]\nsmoothing = 1.0\n",
-              {"test.toml:2:", "mapping.smoothing = 1 is out of range; allowed 0 .. 0.999"});
+              {"test.toml:2:", "mapping.smoothing = 1.0: out of range; allowed 0 .. 0.999"});
   expectError("[mapping]\nfixed_scale = 0\n",
               {"test.toml:2:", "mapping.fixed_scale", "0.0001 .. 100"});
   expectError("[mapping]\nanchor_mm = [0, 0, -100]\n",
-              {"test.toml:2:", "mapping.anchor_mm[2] = -100", "> 0"});
+              {"test.toml:2:", "mapping.anchor_mm = [0, 0, -100]", "allowed > 0"});
   expectError("[mapping]\nnear_mm = nan\n", {"test.toml:2:", "mapping.near_mm = nan"});
   expectError("[eia]\nbackground_rgb = [0, 256, 0]\n",
-              {"test.toml:2:", "eia.background_rgb[1] = 256", "0 .. 255"});
+              {"test.toml:2:", "eia.background_rgb[2] = 256", "0 .. 255"});
   expectError("[eia]\noffset_y_px = -2\n", {"test.toml:2:", "eia.offset_y_px = -2", "-1 .. 2160"});
   expectError("[render]\nthreads = 1000\n", {"test.toml:2:", "render.threads = 1000", "0 .. 256"});
 }
@@ -381,7 +386,7 @@ depth_mm = 40
   expectError(R"([presets]
 start = 4
 )",
-              {"test.toml:2:", "presets.start = 4 is out of range; allowed 1 .. 3"});
+              {"test.toml:2:", "presets.start = 4: out of range; allowed 1 .. 3"});
   expectError(R"([presets]
 start = 2
 
@@ -393,11 +398,11 @@ depth_mm = 30
   expectError("[[presets.plane]]\nname = \"a\"\ndepth_mm = 0\n",
               {"test.toml:3:", "presets.plane[1].depth_mm = 0", "non-zero"});
   expectError("[[presets.plane]]\nname = \"\"\ndepth_mm = 10\n",
-              {"test.toml:2:", "presets.plane[1].name must not be empty"});
+              {"test.toml:2:", "presets.plane[1].name = \"\": must not be empty"});
   expectError("[[presets.plane]]\nname = \"a\"\n",
-              {"test.toml:1:", "presets.plane[1].depth_mm is missing"});
+              {"test.toml:1:", "presets.plane[1].depth_mm: missing"});
   expectError("[[presets.plane]]\nname = \"a\"\ndepth_mm = 10\nfoo = 1\n",
-              {"test.toml:4:", "unknown key 'presets.plane[1].foo'"});
+              {"test.toml:4:", "presets.plane[1].foo = 1: unknown key"});
   expectError("[presets]\nplane = []\n", {"test.toml:2:", "presets.plane", "at least one"});
 }
 
@@ -464,7 +469,7 @@ TEST(UnitConfig, LoadedFileErrorsNameThePath) {
   const Result<UnitConfig> r = loadUnitConfig(path);
   std::filesystem::remove(path);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.error().message.find(path.string() + ":3: lens_array.pitch_mm = 500"),
+  EXPECT_NE(r.error().message.find(path.string() + ":3:12: lens_array.pitch_mm = 500"),
             std::string::npos)
       << r.error().message;
 }

@@ -71,7 +71,7 @@ segmnets = 64
 pose = { position_mm = [0, 0, 1000] }
 )");
   EXPECT_NE(error.find("test.toml:4:"), std::string::npos) << error;
-  EXPECT_NE(error.find("object[0].segmnets"), std::string::npos) << error;
+  EXPECT_NE(error.find("object[1].segmnets = 64: unknown key"), std::string::npos) << error;
   EXPECT_NE(error.find("unknown key"), std::string::npos) << error;
 
   // Inside an inline table, and at the top level.
@@ -81,10 +81,11 @@ size_mm = [1, 2, 3]
 pose = { position_mm = [0, 0, 1000], rotation = [0, 0, 0] }
 )");
   EXPECT_NE(nested.find("test.toml:4:"), std::string::npos) << nested;
-  EXPECT_NE(nested.find("object[0].pose.rotation"), std::string::npos) << nested;
+  EXPECT_NE(nested.find("object[1].pose.rotation = [0, 0, 0]: unknown key"), std::string::npos)
+      << nested;
   const std::string top = errorOf("backgruond = 3\n" + std::string(kMinimal));
   EXPECT_NE(top.find("test.toml:1:"), std::string::npos) << top;
-  EXPECT_NE(top.find("'backgruond'"), std::string::npos) << top;
+  EXPECT_NE(top.find("backgruond = 3: unknown key"), std::string::npos) << top;
 }
 
 TEST(SimWorldScene, WrongTypeNamesFileLineAndKey) {
@@ -95,8 +96,8 @@ minor_radius_mm = "thin"
 pose = { position_mm = [0, 0, 1000] }
 )");
   EXPECT_NE(error.find("test.toml:4:"), std::string::npos) << error;
-  EXPECT_NE(error.find("object[0].minor_radius_mm"), std::string::npos) << error;
-  EXPECT_NE(error.find("must be a number, found a string"), std::string::npos) << error;
+  EXPECT_NE(error.find("object[1].minor_radius_mm = \"thin\""), std::string::npos) << error;
+  EXPECT_NE(error.find("wrong type (a string); allowed a number"), std::string::npos) << error;
 
   const std::string color = errorOf(R"([[object]]
 type = "plane"
@@ -107,7 +108,9 @@ pose = { position_mm = [0, 0, 1000] }
 texture = { type = "checker", squares = 4, colors = ["#ff0000", [1, 2]] }
 )");
   EXPECT_NE(color.find("test.toml:7:"), std::string::npos) << color;
-  EXPECT_NE(color.find("object[0].texture.colors[1]"), std::string::npos) << color;
+  EXPECT_NE(color.find("object[1].texture.colors[2] = [1, 2]: wrong length (2 elements)"),
+            std::string::npos)
+      << color;
 }
 
 TEST(SimWorldScene, BadValuesAndMissingKeysAreRefused) {
@@ -116,7 +119,7 @@ type = "sphere"
 radius_mm = -5
 pose = { position_mm = [0, 0, 1000] }
 )");
-  EXPECT_NE(negative.find("test.toml:3: key 'object[0].radius_mm' must be > 0, found -5"),
+  EXPECT_NE(negative.find("test.toml:3:13: object[1].radius_mm = -5: out of range; allowed > 0"),
             std::string::npos)
       << negative;
 
@@ -125,18 +128,18 @@ type = "cylinder"
 radius_mm = 5
 pose = { position_mm = [0, 0, 1000] }
 )");
-  EXPECT_NE(missing.find("test.toml:1: missing required key 'object[0].height_mm'"),
-            std::string::npos)
-      << missing;
+  EXPECT_NE(missing.find("test.toml:1:"), std::string::npos) << missing;
+  EXPECT_NE(missing.find("object[1].height_mm: missing"), std::string::npos) << missing;
 
   const std::string kind = errorOf(R"([[object]]
 type = "cone"
 pose = { position_mm = [0, 0, 1000] }
 )");
-  EXPECT_NE(kind.find("test.toml:2: key 'object[0].type'"), std::string::npos) << kind;
+  EXPECT_NE(kind.find("test.toml:2:8: object[1].type = \"cone\": not a choice"), std::string::npos)
+      << kind;
 
   const std::string subject = errorOf(std::string(kMinimal).replace(0, 17, "subject = [\"bal\"]"));
-  EXPECT_NE(subject.find("test.toml:1: key 'subject[0]'"), std::string::npos) << subject;
+  EXPECT_NE(subject.find("test.toml:1:12: subject[1] = \"bal\""), std::string::npos) << subject;
 
   const std::string duplicate = errorOf(
       std::string(kMinimal) + std::string(kMinimal).substr(std::strlen("name = \"one ball\"\n")));
@@ -160,7 +163,7 @@ pose = { position_mm = [0, 0, 1000] }
   ASSERT_FALSE(scene.ok());
   const std::string& error = scene.error().message;
   EXPECT_NE(error.find((dir / "scene.toml").string() + ":5:"), std::string::npos) << error;
-  EXPECT_NE(error.find("object[0].file"), std::string::npos) << error;
+  EXPECT_NE(error.find("object[1].file = \"meshes/nope.ply\""), std::string::npos) << error;
   EXPECT_NE(error.find((dir / "meshes" / "nope.ply").string()), std::string::npos) << error;
 
   // A texture image that is not there, likewise.
@@ -173,8 +176,9 @@ texture = { type = "image", file = "wood.png" }
 )");
   Result<SceneDescription> scene2 = loadSceneFile(dir / "scene2.toml");
   ASSERT_FALSE(scene2.ok());
-  EXPECT_NE(scene2.error().message.find("scene2.toml:6: key 'object[0].texture.file'"),
-            std::string::npos)
+  EXPECT_NE(scene2.error().message.find("scene2.toml:6:"), std::string::npos)
+      << scene2.error().message;
+  EXPECT_NE(scene2.error().message.find("object[1].texture.file = \"wood.png\""), std::string::npos)
       << scene2.error().message;
   EXPECT_NE(scene2.error().message.find("wood.png"), std::string::npos);
 }

@@ -9,10 +9,8 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <system_error>
 #include <utility>
@@ -26,6 +24,8 @@
 #include "hal/clock.h"
 #include "hal/depth_camera.h"
 #include "hal/replay/recording_writer.h"
+#include "pipeline/core/strict_toml.h"
+#include "pipeline/core/text_file.h"
 #include "pipeline/core/toml_names.h"
 #include "tools/lenslet/backends.h"
 #include "tools/lenslet/commands.h"
@@ -82,30 +82,19 @@ Result<CameraSettings> readCameraSettings(const std::string& path, const std::st
   if (path.empty()) {
     return settings;
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    return Error::configuration(
-        fmt::format("cannot open configuration '{}': {}", path, std::strerror(errno)));
+  Result<std::string> text = readTextFile(path, "configuration file");
+  if (!text) {
+    return text.error();
   }
-  std::ostringstream text;
-  text << in.rdbuf();
-  Result<toml::table> document = parseTomlDocument(text.str(), path);
+  Result<toml::table> document = parseTomlDocument(*text, path);
   if (!document) {
     return document.error();
   }
   settings.document = std::move(document).value();
-  if (const toml::node* camera = settings.document.get("camera")) {
-    if (!camera->is_table()) {
-      return Error::configuration(
-          fmt::format("{}:{}: camera must be a table", path, camera->source().begin.line));
-    }
-    if (const toml::node* table = camera->as_table()->get(name)) {
-      if (!table->is_table()) {
-        return Error::configuration(fmt::format("{}:{}: camera.{} must be a table", path,
-                                                table->source().begin.line, name));
-      }
-      settings.table = table->as_table();
-    }
+  TomlReader root(&settings.document, path);
+  settings.table = root.table("camera").table(name).tableNode();
+  if (Status s = root.status(); !s) {
+    return s.error();
   }
   return settings;
 }
