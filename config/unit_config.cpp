@@ -230,6 +230,7 @@ void readBackendChoice(TableReader& t, BackendChoice& choice) {
       choice.tables.push_back(key);
     }
   }
+  std::sort(choice.tables.begin(), choice.tables.end());  // by name, as always
 }
 
 void readCamera(TableReader& t, UnitConfig& c) {
@@ -282,11 +283,11 @@ std::optional<UnitAction> parseAction(std::string_view text) {
 
 void readActionTable(TableReader& t, std::string_view key, const UnitConfig& c,
                      std::vector<ButtonBinding>& out) {
-  if (!t.has(key)) {
+  TableReader table = t.table(key);
+  if (!table.present()) {
     return;
   }
   out.clear();
-  TableReader table = t.table(key);
   for (const std::string& button : table.keys()) {  // in file order
     std::string text;
     if (!table.get(button, text)) {

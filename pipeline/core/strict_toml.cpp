@@ -4,6 +4,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <sstream>
 #include <system_error>
@@ -73,7 +74,39 @@ std::string formatTomlValue(const toml::node& node) {
   if (node.is_table()) {
     return "{...}";
   }
-  std::ostringstream os;  // strings (quoted, escaped), dates and times
+  if (const auto* text = node.as_string()) {
+    // A basic string, as TOML writes it.
+    std::string q = "\"";
+    for (const char c : text->get()) {
+      switch (c) {
+        case '"':
+          q += "\\\"";
+          break;
+        case '\\':
+          q += "\\\\";
+          break;
+        case '\n':
+          q += "\\n";
+          break;
+        case '\t':
+          q += "\\t";
+          break;
+        case '\r':
+          q += "\\r";
+          break;
+        default:
+          if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) {
+            std::array<char, 8> buf{};
+            std::snprintf(buf.data(), buf.size(), "\\u%04X", static_cast<unsigned>(c));
+            q += buf.data();
+          } else {
+            q += c;
+          }
+      }
+    }
+    return q + "\"";
+  }
+  std::ostringstream os;  // dates and times
   node.visit([&](const auto& v) { os << v; });
   return os.str();
 }

@@ -123,8 +123,7 @@ Result<std::unique_ptr<hal::DepthCamera>> SimCamera::create(const hal::BackendCo
   }
   if (!known) {
     reader.fail("generator", "must be a registered frame generator (" +
-                                 (names.empty() ? std::string("none") : names) + "), not '" +
-                                 generator + "'");
+                                 (names.empty() ? std::string("none") : names) + ")");
   }
   if (Status status = reader.finish(); !status) {
     return status.error();

@@ -531,12 +531,13 @@ status_interval_ms = 500
 
 TEST(UnitConfig, BadActionsAreRefused) {
   expectError("[actions]\npress = { a = \"jump\" }\n",
-              {"test.toml:2:", "actions.press.a = \"jump\" is not an action", "\"preset N\""});
+              {"test.toml:2:", "actions.press.a = \"jump\": is not an action", "\"preset N\""});
   expectError("[actions]\npress = { a = \"preset 4\" }\n",
               {"test.toml:2:", "actions.press.a", "only 3 presets"});
   expectError("[actions]\npress = { a = \"preset 0\" }\n", {"is not an action"});
-  expectError("[actions]\npress = { a = 3 }\n", {"actions.press.a must be a string"});
-  expectError("[actions]\ntwist = { a = \"next\" }\n", {"unknown table 'actions.twist'"});
+  expectError("[actions]\npress = { a = 3 }\n",
+              {"actions.press.a = 3: wrong type (an integer); allowed a string"});
+  expectError("[actions]\ntwist = { a = \"next\" }\n", {"actions.twist: unknown table"});
 }
 
 TEST(UnitConfig, DefaultPresetButtonsFollowAShorterPresetList) {
@@ -549,12 +550,15 @@ TEST(UnitConfig, DefaultPresetButtonsFollowAShorterPresetList) {
 }
 
 TEST(UnitConfig, BadServiceValuesAreRefused) {
-  expectError("[camera]\nretry_initial_ms = 5000\nretry_max_ms = 1000\n",
-              {"test.toml:3:", "camera.retry_max_ms must be at least camera.retry_initial_ms"});
-  expectError("[display]\nmirror = \"yes\"\n", {"display.mirror must be true or false"});
-  expectError("[camera]\nbackend = \"\"\n", {"camera.backend must not be empty"});
+  expectError(
+      "[camera]\nretry_initial_ms = 5000\nretry_max_ms = 1000\n",
+      {"test.toml:3:", "camera.retry_max_ms = 1000: must be at least camera.retry_initial_ms"});
+  expectError("[display]\nmirror = \"yes\"\n",
+              {"display.mirror = \"yes\": wrong type (a string); allowed true or false"});
+  expectError("[camera]\nbackend = \"\"\n", {"camera.backend = \"\": must not be empty"});
   expectError("[service]\nwatchdog_frame_age_ms = 10\n", {"service.watchdog_frame_age_ms"});
-  expectError("[camera]\nbackend = 3\n", {"camera.backend must be a non-empty string"});
+  expectError("[camera]\nbackend = 3\n",
+              {"camera.backend = 3: wrong type (an integer); allowed a non-empty string"});
 }
 
 }  // namespace

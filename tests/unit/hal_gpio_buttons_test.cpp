@@ -435,49 +435,52 @@ TEST_F(HalGpioSettings, ErrorsNameFileLineAndKey) {
   const std::vector<Case> cases = {
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\n"
        "[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L2\"\n",
-       "unit.toml:6: buttons.gpiod.line[1].button: button 'a' is already on "
-       "buttons.gpiod.line[0]"},
+       "unit.toml:6:10: buttons.gpiod.line[2].button = \"a\": button 'a' is already on "
+       "buttons.gpiod.line[1]"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nchip = \"gpiochip0\"\noffset = 3\n"
        "[[buttons.gpiod.line]]\nbutton = \"b\"\nchip = \"gpiochip0\"\noffset = 3\n",
-       "unit.toml:8: buttons.gpiod.line[1].chip: line 'gpiochip0:3' is already used by "
-       "buttons.gpiod.line[0]"},
+       "unit.toml:8:8: buttons.gpiod.line[2].chip = \"gpiochip0\": line 'gpiochip0:3' is already "
+       "used by buttons.gpiod.line[1]"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\n"
        "[[buttons.gpiod.led]]\npreset = 1\nline = \"L1\"\n",
-       "unit.toml:7: buttons.gpiod.led[0].line: line 'L1' is already used by "
-       "buttons.gpiod.line[0]"},
+       "unit.toml:7:8: buttons.gpiod.led[1].line = \"L1\": line 'L1' is already used by "
+       "buttons.gpiod.line[1]"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\npull = \"up\"\n",
-       "unit.toml:5: buttons.gpiod.line[0].pull: unknown key"},
+       "unit.toml:5:1: buttons.gpiod.line[1].pull = \"up\": unknown key"},
       {"colour = 1\n[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\n",
-       "unit.toml:2: buttons.gpiod.colour: unknown key"},
+       "unit.toml:2:1: buttons.gpiod.colour = 1: unknown key"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\n",
-       "unit.toml:2: buttons.gpiod.line[0]: needs line = \"<line name>\", or chip = "
+       "unit.toml:2:1: buttons.gpiod.line[1]: needs line = \"<line name>\", or chip = "
        "\"<gpiochip name>\" and offset = <n>"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nchip = \"gpiochip0\"\n",
-       "unit.toml:4: buttons.gpiod.line[0].chip: needs offset = <line number on the chip> "
+       "unit.toml:4:8: buttons.gpiod.line[1].chip = \"gpiochip0\": needs offset = <line number on "
+       "the chip> "
        "beside it"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\noffset = 4\n",
-       "unit.toml:4: buttons.gpiod.line[0].offset: needs chip = \"<gpiochip name>\" beside it"},
+       "unit.toml:4:10: buttons.gpiod.line[1].offset = 4: needs chip = \"<gpiochip name>\" beside "
+       "it"},
       {"[[buttons.gpiod.line]]\nline = \"L1\"\n",
-       "unit.toml:2: buttons.gpiod.line[0]: needs button = \"<name>\""},
+       "unit.toml:2:1: buttons.gpiod.line[1]: needs button = \"<name>\""},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\nbias = \"up\"\n",
-       "unit.toml:5: buttons.gpiod.line[0].bias: must be one of pull-up, pull-down, disable, "
-       "as-is, not 'up'"},
+       "unit.toml:5:8: buttons.gpiod.line[1].bias = \"up\": not a choice; allowed \"pull-up\", "
+       "\"pull-down\", \"disable\", \"as-is\""},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\nchip = \"gpiochip0\"\n",
-       "unit.toml:5: buttons.gpiod.line[0].chip: give line = \"<name>\" or chip and offset, "
+       "unit.toml:5:8: buttons.gpiod.line[1].chip = \"gpiochip0\": give line = \"<name>\" or chip "
+       "and offset, "
        "not both"},
       {"settle_ms = 50\nlong_press_ms = 40\n[[buttons.gpiod.line]]\nbutton = \"a\"\nline = "
        "\"L1\"\n",
-       "unit.toml:3: buttons.gpiod.long_press_ms: must be above settle_ms (50)"},
+       "unit.toml:3:17: buttons.gpiod.long_press_ms = 40: must be above settle_ms (50)"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\n"
        "[[buttons.gpiod.led]]\npreset = 1\nline = \"L2\"\n"
        "[[buttons.gpiod.led]]\npreset = 1\nline = \"L3\"\n",
-       "unit.toml:9: buttons.gpiod.led[1].preset: preset 1 already has an LED on "
-       "buttons.gpiod.led[0]"},
+       "unit.toml:9:10: buttons.gpiod.led[2].preset = 1: preset 1 already has an LED on "
+       "buttons.gpiod.led[1]"},
       {"[[buttons.gpiod.line]]\nbutton = \"a\"\nline = \"L1\"\n"
        "[[buttons.gpiod.led]]\npreset = 0\nline = \"L2\"\n",
-       "unit.toml:6: buttons.gpiod.led[0].preset: must be an integer in 1 .. 100, not 0"},
+       "unit.toml:6:10: buttons.gpiod.led[1].preset = 0: out of range; allowed 1 .. 100"},
       {"settle_ms = 20\n",
-       "unit.toml:1: buttons.gpiod: needs at least one [[buttons.gpiod.line]] table"},
+       "unit.toml:1:1: buttons.gpiod: needs at least one [[buttons.gpiod.line]] table"},
   };
   for (const Case& c : cases) {
     const std::string text = std::string("[buttons.gpiod]\n") + c.body;

@@ -133,7 +133,8 @@ TEST(HalKinect1Backend, FactoryReadsItsSettingsStrictly) {
   Result<std::unique_ptr<DepthCamera>> range =
       createFrom(clock, parseToml("[camera.kinect1]\nindex = 16\n", "lenslet.toml"));
   ASSERT_FALSE(range.ok());
-  EXPECT_NE(range.error().message.find("lenslet.toml:2: camera.kinect1.index"), std::string::npos)
+  EXPECT_NE(range.error().message.find("lenslet.toml:2:9: camera.kinect1.index = 16: out of range"),
+            std::string::npos)
       << range.error().message;
 
   Result<std::unique_ptr<DepthCamera>> unknown =

@@ -573,7 +573,8 @@ TEST(HalKmsSettings, FactoryReadsItsTableStrictly) {
   ctx.settings = bad_mode["display"]["kms"].as_table();
   refused = KmsDisplay::create(ctx, cards.cards());
   ASSERT_FALSE(refused.ok());
-  EXPECT_TRUE(contains(refused.error().message, "display.kms.mode: must read WxH or WxH@R"))
+  EXPECT_TRUE(
+      contains(refused.error().message, "display.kms.mode = \"4k\": must read WxH or WxH@R"))
       << refused.error().message;
 }
 

@@ -95,32 +95,37 @@ TEST(HalRegistry, BackendSettingsErrorsNameFileLineAndKey) {
   };
   const std::vector<Case> cases = {
       {"[camera.sim]\nfps = 30\nframerate = 25\n", "camera",
-       "unit.toml:3: camera.sim.framerate: unknown key"},
+       "unit.toml:3:1: camera.sim.framerate = 25: unknown key"},
       {"[camera.sim]\n\nfps = 500\n", "camera",
-       "unit.toml:3: camera.sim.fps: must be a number in 1 .. 240, not 500"},
-      {"[camera.sim]\nfps = \"fast\"\n", "camera", "unit.toml:2: camera.sim.fps: must be a number"},
+       "unit.toml:3:7: camera.sim.fps = 500: out of range; allowed 1 .. 240"},
+      {"[camera.sim]\nfps = \"fast\"\n", "camera",
+       "unit.toml:2:7: camera.sim.fps = \"fast\": wrong type (a string); allowed a number"},
       {"[camera.sim]\nfaults = [\n  { kind = \"stall\", at_ms = 5, duration_ms = 10 },\n"
        "  { kind = \"melt\", at_ms = 5 },\n]\n",
        "camera",
-       "unit.toml:4: camera.sim.faults[1].kind: must be one of stall, repeat, drop, disconnect, "
-       "not 'melt'"},
+       "unit.toml:4:12: camera.sim.faults[2].kind = \"melt\": not a choice; allowed \"stall\", "
+       "\"repeat\", \"drop\", \"disconnect\""},
       {"[camera.sim]\nfaults = [{ kind = \"stall\", at_ms = 5 }]\n", "camera",
-       "unit.toml:2: camera.sim.faults[0]: a stall needs duration_ms"},
+       "unit.toml:2:11: camera.sim.faults[1]: a stall needs duration_ms"},
       {"[camera.sim]\nfaults = [{ kind = \"drop\", at_ms = 5, count = 2, duration_ms = 3 }]\n",
        "camera",
-       "unit.toml:2: camera.sim.faults[0].duration_ms: applies to stall and disconnect only"},
+       "unit.toml:2:64: camera.sim.faults[1].duration_ms = 3: applies to stall and disconnect "
+       "only"},
       {"[camera.sim]\ngenerator = \"teapot\"\n", "camera",
-       "unit.toml:2: camera.sim.generator: must be a registered frame generator (kinect2, plane"},
+       "unit.toml:2:13: camera.sim.generator = \"teapot\": must be a registered frame generator "
+       "(kinect2, plane"},
       {"[camera.sim]\n[camera.sim.plane]\nwidth = 4\n", "camera",
-       "unit.toml:3: camera.sim.plane.width: must be an integer in 8 .. 4096, not 4"},
+       "unit.toml:3:9: camera.sim.plane.width = 4: out of range; allowed 8 .. 4096"},
       {"[display.sim]\nwidth = 640\ndump_every = 2\n", "display",
-       "unit.toml:3: display.sim.dump_every: needs dump_dir"},
+       "unit.toml:3:14: display.sim.dump_every = 2: needs dump_dir"},
       {"[display.sim]\nrefresh_hz = true\n", "display",
-       "unit.toml:2: display.sim.refresh_hz: must be a number in 1 .. 240, not a boolean"},
+       "unit.toml:2:14: display.sim.refresh_hz = true: wrong type (a boolean); allowed a number in "
+       "1 "
+       ".. 240"},
       {"[buttons.sim]\nsettle_ms = 20\nbounce_ms = 25\n", "buttons",
-       "unit.toml:3: buttons.sim.bounce_ms: must be below settle_ms (20)"},
+       "unit.toml:3:13: buttons.sim.bounce_ms = 25: must be below settle_ms (20)"},
       {"[buttons.sim]\nbuttons = [\"next\", 3]\n", "buttons",
-       "unit.toml:2: buttons.sim.buttons[1]: must be a string, not an integer"},
+       "unit.toml:2:20: buttons.sim.buttons[2] = 3: wrong type (an integer); allowed a string"},
   };
   for (const Case& c : cases) {
     const Settings settings(c.text);
@@ -177,7 +182,7 @@ TEST(HalSettingsReader, AbsentTableKeepsDefaultsAndReportsTheFirstProblem) {
   reader.boolean("m", flag);  // a second problem: the first one wins
   const Status status = reader.finish();
   ASSERT_FALSE(status.ok());
-  EXPECT_EQ(status.error().message, "x.toml:2: a.b.n: must be an integer in 0 .. 10, not 11");
+  EXPECT_EQ(status.error().message, "x.toml:2:5: a.b.n = 11: out of range; allowed 0 .. 10");
   EXPECT_EQ(v, 7);
 }
 

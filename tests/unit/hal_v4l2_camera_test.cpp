@@ -560,7 +560,8 @@ pairing_tolerance_ms = 10
       "lenslet.toml");
   Result<std::unique_ptr<DepthCamera>> bad_format = createFrom(clock, format);
   ASSERT_FALSE(bad_format.ok());
-  EXPECT_NE(bad_format.error().message.find("lenslet.toml:3: camera.v4l2.depth_format"),
+  EXPECT_NE(bad_format.error().message.find(
+                "lenslet.toml:3:16: camera.v4l2.depth_format = \"Z8\": not a choice"),
             std::string::npos)
       << bad_format.error().message;
 

@@ -216,7 +216,7 @@ TEST(StrictToml, ArrayOfMixedValuesReadAsTable) {
   EXPECT_EQ(first, "#ff0000");
   std::array<int, 3> second{};
   EXPECT_FALSE(list.get("2", second, 0, 255));
-  EXPECT_EQ(messageOf(r), "t.toml:1:30: colors[2][3] = 300: out of range; allowed 0 .. 255");
+  EXPECT_EQ(messageOf(r), "t.toml:1:29: colors[2][3] = 300: out of range; allowed 0 .. 255");
 
   const Doc one("colors = [\"#ff0000\"]\n");
   TomlReader o = one.root();
