@@ -30,9 +30,7 @@ constexpr double kAny = std::numeric_limits<double>::infinity();
 
 void readIntrinsics(TomlReader& t, Intrinsics& in) {
   for (const char* key : {"width", "height", "fx", "fy", "cx", "cy"}) {
-    if (!t.require(key)) {
-      return;
-    }
+    t.need(key);
   }
   t.get("width", in.width, 1, kMaxImageSide, "px");
   t.get("height", in.height, 1, kMaxImageSide, "px");

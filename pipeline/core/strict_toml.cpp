@@ -596,6 +596,14 @@ bool TomlReader::require(std::string_view key, std::string_view hint) {
   return false;
 }
 
+bool TomlReader::need(std::string_view key, std::string_view hint) {
+  if (std::find(known_.begin(), known_.end(), key) == known_.end()) {
+    known_.emplace_back(key);
+  }
+  needed_.emplace_back(key, hint);
+  return has(key);
+}
+
 std::string TomlReader::knownList() const {
   std::string list;
   for (const std::string& k : known_) {
@@ -623,6 +631,11 @@ Status TomlReader::finish() {
              is_table ? std::string() : formatTomlValue(*unknown_node),
              std::string(is_table ? "unknown table" : "unknown key") +
                  "; allowed here: " + knownList());
+    }
+  }
+  for (const auto& [key, hint] : needed_) {
+    if (present() && !has(key)) {
+      require(key, hint);
     }
   }
   return status();

@@ -50,6 +50,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <toml++/toml.h>
@@ -193,6 +194,10 @@ class TomlReader {
   // A reader of this document over `table`, a sub-table taken earlier with
   // table(key).tableNode(); named <path>.<key>.
   TomlReader child(const toml::table* table, std::string_view key) const;
+  // The same, but reported by finish() after any unknown key, so that a
+  // misspelt key reads as the typo it is rather than as the key it misses.
+  // Returns whether the key is given.
+  bool need(std::string_view key, std::string_view hint = {});
   // Marks a key as read without reading it (a table another reader reads).
   void skip(std::string_view key);
   // The keys the file gives, in file order.
@@ -211,8 +216,9 @@ class TomlReader {
   void failAtFirstOf(std::initializer_list<std::string_view> dotted_keys, std::string_view problem);
 
   bool failed() const;
-  // Refuses the first key (in file order) that no call asked for, then
-  // returns the document's first error, if any.
+  // Refuses the first key (in file order) that no call asked for, then the
+  // first key need() asked for that is absent; returns the document's first
+  // error, if any.
   Status finish();
   // The document's first error, if any (without checking this table's keys).
   Status status() const;
@@ -252,7 +258,8 @@ class TomlReader {
   std::shared_ptr<State> state_;
   std::string path_;
   Position position_;
-  std::vector<std::string> known_;  // every key asked for, in order
+  std::vector<std::string> known_;                           // every key asked for, in order
+  std::vector<std::pair<std::string, std::string>> needed_;  // need(): key, hint
 };
 
 // The pieces of the wording, for messages a reader's caller composes.

@@ -178,57 +178,53 @@ void readTexture(TomlReader& t, const MeshData* mesh, const fs::path& base_dir, 
   };
   switch (tex.kind) {
     case TextureKind::Solid:
-      if (t.require("color")) {
-        readColor(t, "color", tex.colors_bgr[0]);
-        tex.colors_bgr[1] = tex.colors_bgr[0];
-      }
+      t.need("color");
+      readColor(t, "color", tex.colors_bgr[0]);
+      tex.colors_bgr[1] = tex.colors_bgr[0];
       break;
     case TextureKind::Image:
-      if (t.require("file")) {
-        tex.file = readExistingFile(t, "file", "image", base_dir);
-        if (!tex.file.empty()) {
-          tex.image = readImage(t, "file", tex.file, cv::IMREAD_COLOR);
-        }
+      t.need("file");
+      tex.file = readExistingFile(t, "file", "image", base_dir);
+      if (!tex.file.empty()) {
+        tex.image = readImage(t, "file", tex.file, cv::IMREAD_COLOR);
       }
       break;
     case TextureKind::Checker:
-      if (t.require("squares") && t.require("colors")) {
-        readPair(t, "squares", 1, 4096, tex.squares_u, tex.squares_v);
-        colors();
-        resolution();
-      }
+      t.need("squares");
+      t.need("colors");
+      readPair(t, "squares", 1, 4096, tex.squares_u, tex.squares_v);
+      colors();
+      resolution();
       break;
     case TextureKind::Stripes:
-      if (t.require("period") && t.require("colors")) {
-        t.getPositive("period", tex.period, 1.0, "texture widths");
-        colors();
-        t.get("angle_deg", tex.angle_deg, -kAny, kAny, "degrees");
-        resolution();
-      }
+      t.need("period");
+      t.need("colors");
+      t.getPositive("period", tex.period, 1.0, "texture widths");
+      colors();
+      t.get("angle_deg", tex.angle_deg, -kAny, kAny, "degrees");
+      resolution();
       break;
     case TextureKind::Text:
-      if (t.require("text") && t.require("colors")) {
-        t.get("text", tex.text, TomlEmpty::Refused);
-        colors();
-        t.get("rows", tex.text_rows, 1, 512);
-        resolution();
-      }
+      t.need("text");
+      t.need("colors");
+      t.get("text", tex.text, TomlEmpty::Refused);
+      colors();
+      t.get("rows", tex.text_rows, 1, 512);
+      resolution();
       break;
     case TextureKind::Gradient:
-      if (t.require("colors")) {
-        colors();
-        t.get("angle_deg", tex.angle_deg, -kAny, kAny, "degrees");
-        resolution();
-      }
+      t.need("colors");
+      colors();
+      t.get("angle_deg", tex.angle_deg, -kAny, kAny, "degrees");
+      resolution();
       break;
     case TextureKind::Noise:
-      if (t.require("colors")) {
-        t.get("seed", tex.seed, 0, static_cast<uint64_t>(INT64_MAX));
-        colors();
-        t.getPositive("feature_size", tex.feature_size, 1.0, "texture widths");
-        t.get("octaves", tex.octaves, 1, 8);
-        resolution();
-      }
+      t.need("colors");
+      t.get("seed", tex.seed, 0, static_cast<uint64_t>(INT64_MAX));
+      colors();
+      t.getPositive("feature_size", tex.feature_size, 1.0, "texture widths");
+      t.get("octaves", tex.octaves, 1, 8);
+      resolution();
       break;
     case TextureKind::VertexColor:
       if (mesh == nullptr || mesh->bgr.empty()) {
@@ -239,10 +235,9 @@ void readTexture(TomlReader& t, const MeshData* mesh, const fs::path& base_dir, 
 }
 
 void readPose(TomlReader& t, Pose& pose) {
-  if (t.require("position_mm")) {
-    readVec3(t, "position_mm", pose.position_mm);
-    readVec3(t, "rotation_deg", pose.rotation_deg);
-  }
+  t.need("position_mm");
+  readVec3(t, "position_mm", pose.position_mm);
+  readVec3(t, "rotation_deg", pose.rotation_deg);
 }
 
 void readMotion(TomlReader& t, Motion& motion) {
@@ -250,11 +245,11 @@ void readMotion(TomlReader& t, Motion& motion) {
   readVec3(t, "angular_velocity_deg_s", motion.angular_velocity_deg_s);
   if (t.has("oscillation")) {
     TomlReader o = t.table("oscillation");
-    if (o.require("amplitude_mm") && o.require("frequency_hz")) {
-      readVec3(o, "amplitude_mm", motion.amplitude_mm);
-      o.getPositive("frequency_hz", motion.frequency_hz, kAny, "Hz");
-      o.get("phase_deg", motion.phase_deg, -kAny, kAny, "degrees");
-    }
+    o.need("amplitude_mm");
+    o.need("frequency_hz");
+    readVec3(o, "amplitude_mm", motion.amplitude_mm);
+    o.getPositive("frequency_hz", motion.frequency_hz, kAny, "Hz");
+    o.get("phase_deg", motion.phase_deg, -kAny, kAny, "degrees");
     [[maybe_unused]] const Status status = o.finish();
   }
 }
@@ -288,7 +283,7 @@ MeshData prepareMesh(MeshData mesh, double scale, bool recenter) {
 
 void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
   const auto need = [&](std::string_view key, double& out, bool may_be_zero = false) {
-    if (t.require(key)) {
+    if (t.need(key)) {
       may_be_zero ? t.get(key, out, 0.0, kAny, "mm") : t.getPositive(key, out, kAny, "mm");
     }
   };
@@ -299,9 +294,8 @@ void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
       need("height_mm", shape.height_mm);
       break;
     case ShapeKind::Box:
-      if (t.require("size_mm")) {
-        readVec3(t, "size_mm", shape.size_mm, true);
-      }
+      t.need("size_mm");
+      readVec3(t, "size_mm", shape.size_mm, true);
       break;
     case ShapeKind::Sphere:
       need("radius_mm", shape.radius_mm);
@@ -315,7 +309,8 @@ void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
     case ShapeKind::Torus:
       need("major_radius_mm", shape.major_radius_mm);
       need("minor_radius_mm", shape.minor_radius_mm);
-      if (!t.failed() && !(shape.minor_radius_mm < shape.major_radius_mm)) {
+      if (!t.failed() && t.has("major_radius_mm") && t.has("minor_radius_mm") &&
+          !(shape.minor_radius_mm < shape.major_radius_mm)) {
         t.fail("minor_radius_mm",
                fmt::format("must be smaller than {} = {}", t.dotted("major_radius_mm"),
                            formatTomlNumber(shape.major_radius_mm)));
@@ -353,8 +348,8 @@ void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
       } else {
         TomlReader waves = t.table("waves");
         std::array<double, 2> wavelength{};
-        if (waves.require("wavelength_mm") &&
-            waves.getPositive("wavelength_mm", wavelength, "mm")) {
+        waves.need("wavelength_mm");
+        if (waves.getPositive("wavelength_mm", wavelength, "mm")) {
           shape.wavelength_x_mm = wavelength[0];
           shape.wavelength_z_mm = wavelength[1];
         }
@@ -363,15 +358,13 @@ void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
       break;
     }
     case ShapeKind::Mesh: {
-      if (!t.require("file")) {
-        break;
-      }
+      t.need("file");
       shape.file = readExistingFile(t, "file", "mesh", base_dir);
       double scale = 1.0;
       bool recenter = true;
       t.getPositive("scale", scale);
       t.get("recenter", recenter);
-      if (t.failed()) {
+      if (t.failed() || shape.file.empty()) {
         break;
       }
       Result<MeshData> mesh = loadMeshFile(shape.file);
@@ -403,7 +396,7 @@ void readObject(TomlReader& t, size_t index, const fs::path& base_dir, ObjectDes
     return;
   }
   readShape(t, base_dir, object.shape);
-  if (t.require("pose")) {
+  if (t.need("pose")) {
     TomlReader pose = t.table("pose");
     readPose(pose, object.pose);
     [[maybe_unused]] const Status status = pose.finish();
@@ -427,12 +420,12 @@ void readBackground(TomlReader& t, const fs::path& base_dir, ObjectDesc& wall) {
   wall.background = true;
   wall.shape.kind = ShapeKind::Plane;
   double z = 0;
-  if (!t.require("distance_mm") || !t.getPositive("distance_mm", z, kAny, "mm")) {
-    return;
+  t.need("distance_mm");
+  if (t.getPositive("distance_mm", z, kAny, "mm")) {
+    wall.pose.position_mm = {0, 0, z};
+    wall.shape.width_mm = 2.4 * z;
+    wall.shape.height_mm = 1.8 * z;
   }
-  wall.pose.position_mm = {0, 0, z};
-  wall.shape.width_mm = 2.4 * z;
-  wall.shape.height_mm = 1.8 * z;
   t.getPositive("width_mm", wall.shape.width_mm, kAny, "mm");
   t.getPositive("height_mm", wall.shape.height_mm, kAny, "mm");
   if (t.has("texture")) {
