@@ -99,7 +99,7 @@ printf '[lens_array]\ncount_x = "ten"\n' > "$TMP/bad.toml"
 code=$?
 check "a bad configuration exits 78 (got $code)" [ "$code" -eq 78 ]
 check "... naming file, line and key" \
-  sh -c "grep -q 'bad.toml:2: lens_array.count_x must be an integer' '$TMP/bad.log'"
+  sh -c "grep -q 'bad.toml:2:11: lens_array.count_x = .ten.: wrong type (a string); allowed an integer' '$TMP/bad.log'"
 printf '[camera]\nbackend = "nonesuch"\n' > "$TMP/nobackend.toml"
 "$LENSLETD" --config "$TMP/nobackend.toml" > "$TMP/nobackend.log" 2>&1
 code=$?

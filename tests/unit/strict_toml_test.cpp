@@ -290,6 +290,28 @@ TEST(StrictToml, MissingKeyAtTheTableHeader) {
   EXPECT_EQ(messageOf(depth), "t.toml:2:1: depth.fx: missing (every camera needs fx)");
 }
 
+TEST(StrictToml, NeededKeyIsReportedAfterAnUnknownKey) {
+  // A misspelt key reads as the typo, not as the key it misses.
+  const Doc typo("[depth]\nwidth = 640\nheigth = 480\n");
+  TomlReader depth = typo.root().table("depth");
+  int width = 0, height = 0;
+  EXPECT_TRUE(depth.need("width"));
+  EXPECT_FALSE(depth.need("height"));
+  depth.get("width", width, 1, 65535);
+  depth.get("height", height, 1, 65535);
+  EXPECT_FALSE(depth.failed());  // not yet: finish() decides
+  EXPECT_EQ(messageOf(depth),
+            "t.toml:3:1: depth.heigth = 480: unknown key; allowed here: width, height");
+  // Without the typo, the missing key.
+  const Doc missing("[depth]\nwidth = 640\n");
+  TomlReader d = missing.root().table("depth");
+  d.need("width");
+  d.need("height", "a camera needs both sides");
+  d.get("width", width, 1, 65535);
+  d.get("height", height, 1, 65535);
+  EXPECT_EQ(messageOf(d), "t.toml:1:1: depth.height: missing (a camera needs both sides)");
+}
+
 TEST(StrictToml, CrossKeyFailures) {
   const Doc doc("[mapping]\nnear_mm = 5000\nfar_mm = 4000\n");
   TomlReader m = doc.root().table("mapping");
