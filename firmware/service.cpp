@@ -202,6 +202,8 @@ void Service::armCameraRetry(const std::string& why) {
 void Service::shutDown() {
   notifier_.notify("STOPPING=1");
   logInfo("stopping after {} presented frames", presented_);
+  last_counters_.clear();  // the counters at exit, even if unchanged since the last line
+  logCounters();
   worker_.reset();  // finishes the frame in progress
   if (camera_->running()) {
     camera_->stop();
