@@ -1,6 +1,8 @@
 #include "hal/kms/kms_display.h"
 
+#include <algorithm>
 #include <charconv>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -284,8 +286,7 @@ Status KmsDisplay::chooseCrtc() {
     return res.error();
   }
   const std::vector<uint32_t>& crtcs = res->crtcs;
-  // The CRTC already driving the connector (the console's), else the first
-  // one an encoder of the connector can use.
+  // The CRTC already driving the connector (the console's).
   if (connector_.encoder_id != 0) {
     if (Result<DrmEncoderInfo> current = device_->encoder(connector_.encoder_id);
         current && current->crtc_id != 0) {
@@ -293,25 +294,53 @@ Status KmsDisplay::chooseCrtc() {
         if (crtcs[i] == current->crtc_id) {
           crtc_id_ = crtcs[i];
           crtc_index_ = i;
+          saved_connectors_ = {connector_.id};
           return Ok{};
         }
       }
     }
   }
+  // Else a free one that an encoder of the connector can use: not lit, and
+  // driving no other connector (taking it would blank another screen).
+  std::vector<uint32_t> taken;
+  for (uint32_t id : res->connectors) {
+    if (id == connector_.id) {
+      continue;
+    }
+    if (Result<DrmConnectorInfo> other = device_->connector(id, false);
+        other && other->encoder_id != 0) {
+      if (Result<DrmEncoderInfo> e = device_->encoder(other->encoder_id); e && e->crtc_id != 0) {
+        taken.push_back(e->crtc_id);
+      }
+    }
+  }
+  for (uint32_t id : crtcs) {
+    if (Result<DrmCrtcInfo> c = device_->crtc(id); c && c->mode) {
+      taken.push_back(id);
+    }
+  }
+  bool possible = false;
   for (uint32_t encoder_id : connector_.encoder_ids) {
     Result<DrmEncoderInfo> encoder = device_->encoder(encoder_id);
     if (!encoder) {
       continue;
     }
     for (size_t i = 0; i < crtcs.size() && i < 32; ++i) {
-      if ((encoder->possible_crtcs & (1u << i)) != 0) {
+      if ((encoder->possible_crtcs & (1u << i)) == 0) {
+        continue;
+      }
+      possible = true;
+      if (std::find(taken.begin(), taken.end(), crtcs[i]) == taken.end()) {
         crtc_id_ = crtcs[i];
         crtc_index_ = i;
+        saved_connectors_.clear();  // it drove nothing
         return Ok{};
       }
     }
   }
-  return Error{where() + ": no CRTC can drive this connector"};
+  return Error{where() + (possible ? ": no free CRTC (each one this connector can use drives "
+                                     "another connector)"
+                                   : ": no CRTC can drive this connector")};
 }
 
 Status KmsDisplay::prepareAtomic() {
@@ -319,27 +348,56 @@ Status KmsDisplay::prepareAtomic() {
   if (!planes) {
     return planes.error();
   }
+  // The primary plane that is on the CRTC now (the console's), else the
+  // first primary plane that can drive it; both must take XRGB8888. Other
+  // planes left on the CRTC by a previous DRM master are switched off by
+  // the modeset.
+  leftover_planes_.clear();
+  std::optional<std::vector<DrmProperty>> chosen_props;
+  bool chosen_on_crtc = false;
   for (uint32_t id : *planes) {
     Result<DrmPlaneInfo> plane = device_->plane(id);
     if (!plane || (plane->possible_crtcs & (1u << crtc_index_)) == 0) {
       continue;
     }
+    Result<std::vector<DrmProperty>> props = device_->properties(id, DrmObjectType::Plane);
+    if (!props) {
+      continue;
+    }
+    const bool on_crtc = plane->crtc_id == crtc_id_ && plane->fb_id != 0;
+    if (on_crtc) {
+      const std::optional<uint32_t> fb = propertyId(*props, "FB_ID");
+      const std::optional<uint32_t> crtc = propertyId(*props, "CRTC_ID");
+      if (fb && crtc) {
+        leftover_planes_.push_back({id, *fb, *crtc});
+      }
+    }
     bool xrgb = false;
     for (uint32_t f : plane->formats) {
       xrgb = xrgb || f == kFourccXrgb8888;
-    }
-    Result<std::vector<DrmProperty>> props = device_->properties(id, DrmObjectType::Plane);
-    if (!xrgb || !props) {
-      continue;
     }
     bool primary = false;
     for (const DrmProperty& p : *props) {
       primary = primary || (p.name == "type" && p.value == kPlaneTypePrimary);
     }
-    if (!primary) {
+    if (!xrgb || !primary || (chosen_props && (chosen_on_crtc || !on_crtc))) {
       continue;
     }
     plane_id_ = id;
+    chosen_props = std::move(*props);
+    chosen_on_crtc = on_crtc;
+  }
+  leftover_planes_.erase(
+      std::remove_if(leftover_planes_.begin(), leftover_planes_.end(),
+                     [this](const LeftoverPlane& p) { return p.id == plane_id_; }),
+      leftover_planes_.end());
+  for (const LeftoverPlane& p : leftover_planes_) {
+    log("<6>kms: " + where() + ": plane " + std::to_string(p.id) +
+        " was left on by a previous DRM master; switching it off");
+  }
+  if (chosen_props) {
+    const uint32_t id = plane_id_;
+    const std::vector<DrmProperty>* props = &*chosen_props;
     const struct {
       const char* name;
       uint32_t* id;
@@ -355,7 +413,6 @@ Status KmsDisplay::prepareAtomic() {
       }
       *w.id = *pid;
     }
-    break;
   }
   if (plane_id_ == 0) {
     return Error{"no primary plane for CRTC " + std::to_string(crtc_id_) + " takes XRGB8888"};
@@ -427,7 +484,7 @@ void KmsDisplay::freeBuffers() {
 std::vector<AtomicProperty> KmsDisplay::modesetRequest(uint32_t blob_id, uint32_t fb_id,
                                                        uint32_t width, uint32_t height) const {
   const uint32_t crtc = fb_id != 0 ? crtc_id_ : 0;
-  return {
+  std::vector<AtomicProperty> request = {
       {connector_.id, ids_.connector_crtc_id, crtc},
       {crtc_id_, ids_.crtc_mode_id, blob_id},
       {crtc_id_, ids_.crtc_active, blob_id != 0 ? 1u : 0u},
@@ -442,6 +499,12 @@ std::vector<AtomicProperty> KmsDisplay::modesetRequest(uint32_t blob_id, uint32_
       {plane_id_, ids_.plane_crtc_w, width},
       {plane_id_, ids_.plane_crtc_h, height},
   };
+  // After the 13 above (switchCrtcOff() keeps the first 5).
+  for (const LeftoverPlane& p : leftover_planes_) {
+    request.push_back({p.id, p.fb_id_prop, 0});
+    request.push_back({p.id, p.crtc_id_prop, 0});
+  }
+  return request;
 }
 
 const DrmModeInfo* KmsDisplay::findMode(const DisplayMode& mode) const {
@@ -462,9 +525,61 @@ void KmsDisplay::waitForFlip(int timeout_ms) {
   }
   pollfd pfd{device_->fd(), POLLIN, 0};
   if (::poll(&pfd, 1, timeout_ms) > 0) {
-    static_cast<void>(device_->readEvents());  // the flip's event, now stale
+    if (Result<std::vector<PageFlipEvent>> events = device_->readEvents(); events) {
+      for (const PageFlipEvent& e : *events) {
+        if (e.user_data == in_flight_->sequence) {
+          front_ = in_flight_->buffer;
+          in_flight_.reset();
+          return;
+        }
+      }
+    }
   }
+  giveUpFlip();
+}
+
+void KmsDisplay::giveUpFlip() {
+  given_up_ = in_flight_;
   in_flight_.reset();
+}
+
+void KmsDisplay::noteEvent(const PageFlipEvent& event) {
+  if (given_up_ && event.user_data == given_up_->sequence) {
+    front_ = given_up_->buffer;  // it did reach the screen
+    given_up_.reset();
+  }
+}
+
+int64_t KmsDisplay::nowNs() const {
+  if (options_.now_ns) {
+    return options_.now_ns();
+  }
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+int KmsDisplay::discardEventsDevice() {
+  Result<std::vector<PageFlipEvent>> events = device_->readEvents();
+  if (!events) {
+    log("<4>kms: " + events.error().message);
+    return 0;
+  }
+  for (const PageFlipEvent& e : *events) {
+    noteEvent(e);
+  }
+  return static_cast<int>(events->size());
+}
+
+bool KmsDisplay::flipTimedOutDevice() {
+  if (!in_flight_ ||
+      nowNs() - in_flight_->committed_ns < int64_t{options_.flip_timeout_ms} * 1'000'000) {
+    return false;
+  }
+  log("<4>kms: " + where() + ": no flip event for frame " + std::to_string(in_flight_->sequence) +
+      " after " + std::to_string(options_.flip_timeout_ms) + " ms; giving it up");
+  giveUpFlip();
+  return true;
 }
 
 Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
@@ -529,7 +644,11 @@ Status KmsDisplay::commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) {
     return Error{where() + ": panel disconnected; frame " + std::to_string(sequence) +
                  " not shown"};
   }
-  const size_t next = (front_ + 1) % buffers_.size();
+  // Neither the buffer on screen nor one a given-up flip may still put there.
+  size_t next = (front_ + 1) % buffers_.size();
+  if (given_up_ && next == given_up_->buffer) {
+    next = (next + 1) % buffers_.size();
+  }
   Buffer& target = buffers_[next];
   // Convert in cached memory, then stream whole rows into the map (its own pitch).
   cv::cvtColor(panel_bgr, staging_, cv::COLOR_BGR2BGRA);
@@ -551,7 +670,7 @@ Status KmsDisplay::commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) {
     return Error{where() + ": flip to frame " + std::to_string(sequence) +
                  " failed: " + status.error().message};
   }
-  in_flight_ = InFlight{sequence, next};
+  in_flight_ = InFlight{sequence, next, nowNs()};
   return Ok{};
 }
 
@@ -566,6 +685,8 @@ std::optional<int64_t> KmsDisplay::takeCompletedFlipDevice() {
     // Anything else is the event of a flip we stopped waiting for.
     if (in_flight_ && e.user_data == in_flight_->sequence) {
       done = e.timestamp_ns;
+    } else {
+      noteEvent(e);
     }
   }
   if (!done) {
@@ -573,6 +694,7 @@ std::optional<int64_t> KmsDisplay::takeCompletedFlipDevice() {
   }
   front_ = in_flight_->buffer;
   in_flight_.reset();
+  given_up_.reset();  // a later flip is on screen now
   if (link_lost_ && !crtc_off_) {
     switchCrtcOff();
   }
@@ -659,8 +781,11 @@ KmsDisplay::~KmsDisplay() {
   waitForFlip(kFlipWaitMs);
   if (saved_crtc_ && modeset_tried_) {
     const DrmCrtcInfo& s = *saved_crtc_;
-    Status status = s.mode ? device_->setCrtc(s.id, s.fb_id, s.x, s.y, {connector_.id}, s.mode)
-                           : device_->setCrtc(s.id, 0, 0, 0, {}, std::nullopt);
+    // Exactly what was there: the console on the connectors it drove, or
+    // off (a CRTC that was free).
+    Status status = s.mode && !saved_connectors_.empty()
+                        ? device_->setCrtc(s.id, s.fb_id, s.x, s.y, saved_connectors_, s.mode)
+                        : device_->setCrtc(s.id, 0, 0, 0, {}, std::nullopt);
     if (!status) {
       log("<4>kms: " + where() + ": cannot restore the console's CRTC: " + status.error().message);
     }

@@ -68,6 +68,11 @@ struct KmsOptions {
   bool force_legacy = false;
   // Receives each log line (with its "<N>" prefix); default: stderr.
   std::function<void(const std::string&)> log;
+  // A flip whose event has not come after this long is given up (its event,
+  // if it comes later, is dropped as stale). ms.
+  int flip_timeout_ms = 1000;
+  // CLOCK_MONOTONIC in ns, for the flip timeout; default: the steady clock.
+  std::function<int64_t()> now_ns;
 };
 
 // A parsed "WxH" / "WxH@R" (refresh_hz 0 when not given); nullopt if malformed.
@@ -101,6 +106,8 @@ class KmsDisplay final : public Display {
   Status setModeDevice(const DisplayMode& mode) override;
   Status commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) override;
   std::optional<int64_t> takeCompletedFlipDevice() override;
+  int discardEventsDevice() override;
+  bool flipTimedOutDevice() override;
 
  private:
   struct Buffer {
@@ -119,6 +126,12 @@ class KmsDisplay final : public Display {
   struct InFlight {
     uint64_t sequence = 0;
     size_t buffer = 0;
+    int64_t committed_ns = 0;
+  };
+  // A plane a previous DRM master left on our CRTC (a cursor, an overlay).
+  struct LeftoverPlane {
+    uint32_t id = 0;
+    uint32_t fb_id_prop = 0, crtc_id_prop = 0;
   };
 
   KmsDisplay(KmsOptions options, std::unique_ptr<DrmDevice> device, DrmConnectorInfo connector);
@@ -136,6 +149,11 @@ class KmsDisplay final : public Display {
                                              uint32_t height) const;
   void switchCrtcOff();
   void waitForFlip(int timeout_ms);
+  // Forgets the flip in flight; its buffer may be on screen or not.
+  void giveUpFlip();
+  // A late event of the flip given up: that buffer is on screen now.
+  void noteEvent(const PageFlipEvent& event);
+  int64_t nowNs() const;
   const DrmModeInfo* findMode(const DisplayMode& mode) const;
   std::optional<DisplayMode> modeToRestore() const;
 
@@ -148,13 +166,16 @@ class KmsDisplay final : public Display {
   bool atomic_ = false;
   AtomicIds ids_;
   std::optional<DrmCrtcInfo> saved_crtc_;
-  bool modeset_tried_ = false;  // the CRTC may no longer show the console
+  std::vector<uint32_t> saved_connectors_;      // what the saved CRTC drove
+  std::vector<LeftoverPlane> leftover_planes_;  // switched off by the atomic modeset
+  bool modeset_tried_ = false;                  // the CRTC may no longer show the console
   uint32_t mode_blob_ = 0;
 
   std::vector<Buffer> buffers_;
   size_t front_ = 0;  // the buffer on screen
   std::optional<InFlight> in_flight_;
-  cv::Mat staging_;  // XRGB8888 in ordinary (cached) memory
+  std::optional<InFlight> given_up_;  // a flip forgotten before its event came
+  cv::Mat staging_;                   // XRGB8888 in ordinary (cached) memory
 
   bool link_lost_ = false;
   bool crtc_off_ = false;

@@ -62,6 +62,7 @@ Status Display::present(const cv::Mat& panel_bgr, uint64_t sequence) {
                                 " CV_8UC3");
   }
   ++stats_.presented;
+  dropTimedOutFlip();
   if (in_flight_) {
     if (queued_sequence_) {
       ++stats_.replaced;
@@ -85,7 +86,13 @@ std::optional<FlipEvent> Display::takeFlip() {
     failed_.pop_front();
     return event;
   }
+  if (dropTimedOutFlip() && !failed_.empty()) {
+    FlipEvent event = std::move(failed_.front());
+    failed_.pop_front();
+    return event;
+  }
   if (!in_flight_) {
+    stats_.stale_events += static_cast<uint64_t>(discardEventsDevice());
     return std::nullopt;
   }
   const std::optional<int64_t> timestamp = takeCompletedFlipDevice();
@@ -95,17 +102,32 @@ std::optional<FlipEvent> Display::takeFlip() {
   FlipEvent done{*in_flight_, *timestamp, std::nullopt};
   ++stats_.flips;
   in_flight_.reset();
-  if (queued_sequence_) {
-    const uint64_t sequence = *std::exchange(queued_sequence_, std::nullopt);
-    Status status = commitDevice(queued_, sequence);
-    if (status) {
-      in_flight_ = sequence;
-    } else {
-      ++stats_.commit_failures;
-      failed_.push_back(FlipEvent{sequence, *timestamp, status.error()});
-    }
-  }
+  commitQueued(*timestamp);
   return done;
+}
+
+bool Display::dropTimedOutFlip() {
+  if (!in_flight_ || !flipTimedOutDevice()) {
+    return false;
+  }
+  ++stats_.flip_timeouts;
+  in_flight_.reset();
+  commitQueued(0);
+  return true;
+}
+
+void Display::commitQueued(int64_t timestamp_ns) {
+  if (!queued_sequence_) {
+    return;
+  }
+  const uint64_t sequence = *std::exchange(queued_sequence_, std::nullopt);
+  Status status = commitDevice(queued_, sequence);
+  if (status) {
+    in_flight_ = sequence;
+  } else {
+    ++stats_.commit_failures;
+    failed_.push_back(FlipEvent{sequence, timestamp_ns, status.error()});
+  }
 }
 
 }  // namespace lenslet::hal

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <iterator>
 #include <utility>
 
 namespace lenslet::testing {
@@ -70,14 +71,45 @@ FakeDrmDevice::FakeDrmDevice(std::string path, FakeCardSpec spec,
   }
   record_->master = !spec_.master_elsewhere;  // implicit master on open
   record_->device = this;
-  crtc_.id = ids::kCrtc;
-  for (const FakeConnector& c : spec_.connectors) {
+  for (int i = 0; i < std::max(1, spec_.crtc_count); ++i) {
+    const uint32_t id = ids::kCrtc + static_cast<uint32_t>(i);
+    crtcs_[id].id = id;
+  }
+  const uint32_t all_crtcs = (1u << crtcs_.size()) - 1;
+  planes_[ids::kOverlayPlane] = {ids::kOverlayPlane, 0, 0, all_crtcs, {hal::kms::kFourccXrgb8888}};
+  planes_[ids::kPrimaryPlane] = {ids::kPrimaryPlane, 0, 0, all_crtcs, {hal::kms::kFourccXrgb8888}};
+  if (spec_.console_on_second_primary) {
+    planes_[ids::kConsolePlane] = {
+        ids::kConsolePlane, 0, 0, all_crtcs, {hal::kms::kFourccXrgb8888}};
+  }
+  for (size_t i = 0; i < spec_.connectors.size(); ++i) {
+    const FakeConnector& c = spec_.connectors[i];
     if (c.status == ConnectorStatus::Connected && !c.modes.empty()) {
-      crtc_.fb_id = ids::kConsoleFb;
-      crtc_.mode = c.modes.front();
+      DrmCrtcInfo& console = crtcs_.at(ids::kCrtc);
+      console.fb_id = ids::kConsoleFb;
+      console.mode = c.modes.front();
+      connector_crtc_[i] = ids::kCrtc;
+      hal::kms::DrmPlaneInfo& plane =
+          planes_.at(spec_.console_on_second_primary ? ids::kConsolePlane : ids::kPrimaryPlane);
+      plane.crtc_id = ids::kCrtc;
+      plane.fb_id = ids::kConsoleFb;
       break;
     }
   }
+  if (spec_.overlay_left_on) {
+    planes_.at(ids::kOverlayPlane).crtc_id = ids::kCrtc;
+    planes_.at(ids::kOverlayPlane).fb_id = ids::kLeftoverFb;
+  }
+}
+
+uint32_t FakeDrmDevice::connectorCrtc(size_t index) const {
+  auto it = connector_crtc_.find(index);
+  return it == connector_crtc_.end() ? 0 : it->second;
+}
+
+void FakeDrmDevice::deliverLateEvent(uint64_t user_data) {
+  ready_.push_back(PageFlipEvent{user_data, 1, ids::kCrtc});
+  hal::signalEventFd(event_fd_.get());
 }
 
 FakeDrmDevice::~FakeDrmDevice() {
@@ -99,7 +131,7 @@ FakeConnector* FakeDrmDevice::byName(const std::string& name) {
 }
 
 bool FakeDrmDevice::completeFlip(int64_t timestamp_ns) {
-  if (!pending_flip_) {
+  if (!pending_flip_ || spec_.lose_flip_events) {
     return false;
   }
   ready_.push_back(PageFlipEvent{*pending_flip_, timestamp_ns, ids::kCrtc});
@@ -156,9 +188,13 @@ Status FakeDrmDevice::setClientCap(DrmClientCap cap, bool enable) {
 }
 
 Result<hal::kms::DrmResourceIds> FakeDrmDevice::resources() {
-  hal::kms::DrmResourceIds res{{ids::kCrtc}, {ids::kEncoder}, {}};
+  hal::kms::DrmResourceIds res;
+  for (const auto& [id, info] : crtcs_) {
+    res.crtcs.push_back(id);
+  }
   for (size_t i = 0; i < spec_.connectors.size(); ++i) {
     res.connectors.push_back(connectorId(i));
+    res.encoders.push_back(ids::kEncoder + static_cast<uint32_t>(i));
   }
   return res;
 }
@@ -168,38 +204,42 @@ Result<DrmConnectorInfo> FakeDrmDevice::connector(uint32_t id, bool probe) {
   for (size_t i = 0; i < spec_.connectors.size(); ++i) {
     if (connectorId(i) == id) {
       const FakeConnector& c = spec_.connectors[i];
-      const bool shown = crtc_.mode.has_value() && i == 0;
+      const uint32_t encoder = ids::kEncoder + static_cast<uint32_t>(i);
       return DrmConnectorInfo{
-          id, c.name, c.status, c.modes, shown ? ids::kEncoder : 0u, {ids::kEncoder}};
+          id, c.name, c.status, c.modes, connectorCrtc(i) != 0 ? encoder : 0u, {encoder}};
     }
   }
   return fail("connector " + std::to_string(id), "No such file or directory");
 }
 
 Result<hal::kms::DrmEncoderInfo> FakeDrmDevice::encoder(uint32_t id) {
-  if (id != ids::kEncoder) {
+  if (id < ids::kEncoder || id >= ids::kEncoder + spec_.connectors.size()) {
     return fail("encoder", "No such file or directory");
   }
-  return hal::kms::DrmEncoderInfo{id, crtc_.mode ? ids::kCrtc : 0u, 1u};
+  return hal::kms::DrmEncoderInfo{id, connectorCrtc(id - ids::kEncoder), (1u << crtcs_.size()) - 1};
 }
 
 Result<DrmCrtcInfo> FakeDrmDevice::crtc(uint32_t id) {
-  if (id != ids::kCrtc) {
+  if (crtcs_.count(id) == 0) {
     return fail("crtc", "No such file or directory");
   }
-  record_->calls.push_back("getCrtc");
-  return crtc_;
+  record_->calls.push_back("getCrtc " + std::to_string(id));
+  return crtcs_.at(id);
 }
 
 Result<std::vector<uint32_t>> FakeDrmDevice::planes() {
-  return std::vector<uint32_t>{ids::kOverlayPlane, ids::kPrimaryPlane};
+  std::vector<uint32_t> ids;
+  for (const auto& [id, info] : planes_) {
+    ids.push_back(id);
+  }
+  return ids;
 }
 
 Result<hal::kms::DrmPlaneInfo> FakeDrmDevice::plane(uint32_t id) {
-  if (id != ids::kOverlayPlane && id != ids::kPrimaryPlane) {
+  if (planes_.count(id) == 0) {
     return fail("plane", "No such file or directory");
   }
-  return hal::kms::DrmPlaneInfo{id, 0, 0, 1u, {hal::kms::kFourccXrgb8888}};
+  return planes_.at(id);
 }
 
 Result<std::vector<DrmProperty>> FakeDrmDevice::properties(uint32_t object_id, DrmObjectType type) {
@@ -213,7 +253,7 @@ Result<std::vector<DrmProperty>> FakeDrmDevice::properties(uint32_t object_id, D
       break;
   }
   std::vector<DrmProperty> props{
-      {ids::kPlaneType, "type", object_id == ids::kPrimaryPlane ? hal::kms::kPlaneTypePrimary : 0},
+      {ids::kPlaneType, "type", object_id != ids::kOverlayPlane ? hal::kms::kPlaneTypePrimary : 0},
       {ids::kPlaneFbId, "FB_ID", 0},
       {ids::kPlaneCrtcId, "CRTC_ID", 0}};
   uint32_t next = 303;
@@ -291,7 +331,7 @@ Status FakeDrmDevice::destroyBlob(uint32_t blob_id) {
   return Ok{};
 }
 
-Status FakeDrmDevice::startFlip(uint32_t fb_id, uint64_t user_data) {
+Status FakeDrmDevice::startFlip(uint32_t crtc_id, uint32_t fb_id, uint64_t user_data) {
   auto fb = fbs_.find(fb_id);
   if (fb == fbs_.end()) {
     return Error{path_ + ": flip: no framebuffer " + std::to_string(fb_id)};
@@ -300,8 +340,10 @@ Status FakeDrmDevice::startFlip(uint32_t fb_id, uint64_t user_data) {
   record_->flips.push_back(FlipCall{fb_id, user_data, buffer.dumb.width, buffer.dumb.height,
                                     buffer.dumb.pitch, buffer.memory});
   std::fill(buffer.memory.begin(), buffer.memory.end(), ids::kPoison);
-  pending_flip_ = user_data;
-  crtc_.fb_id = fb_id;
+  if (!spec_.lose_flip_events) {
+    pending_flip_ = user_data;
+  }
+  crtcs_.at(crtc_id).fb_id = fb_id;
   return Ok{};
 }
 
@@ -332,24 +374,47 @@ Status FakeDrmDevice::atomicCommit(const std::vector<AtomicProperty>& request, A
   if (flags.test_only) {
     return Ok{};
   }
+  // The framebuffer shown, and on which CRTC: the request's first plane
+  // with a framebuffer (the display's primary plane).
   std::optional<uint32_t> fb;
+  uint32_t fb_plane = 0;
   for (const AtomicProperty& p : request) {
-    if (p.object_id == ids::kCrtc && p.property_id == ids::kCrtcModeId) {
+    if (crtcs_.count(p.object_id) != 0 && p.property_id == ids::kCrtcModeId) {
+      DrmCrtcInfo& c = crtcs_.at(p.object_id);
       if (p.value == 0) {
-        crtc_.mode.reset();
+        c.mode.reset();
+        c.fb_id = 0;
       } else {
-        crtc_.mode = blobs_.at(static_cast<uint32_t>(p.value));
+        c.mode = blobs_.at(static_cast<uint32_t>(p.value));
       }
     }
-    if (p.object_id == ids::kPrimaryPlane && p.property_id == ids::kPlaneFbId) {
-      fb = static_cast<uint32_t>(p.value);
+    if (planes_.count(p.object_id) != 0 && p.property_id == ids::kPlaneFbId) {
+      planes_.at(p.object_id).fb_id = static_cast<uint32_t>(p.value);
+      if (!fb && p.value != 0) {
+        fb = static_cast<uint32_t>(p.value);
+        fb_plane = p.object_id;
+      }
+    }
+    if (planes_.count(p.object_id) != 0 && p.property_id == ids::kPlaneCrtcId) {
+      planes_.at(p.object_id).crtc_id = static_cast<uint32_t>(p.value);
+    }
+    if (p.property_id == ids::kConnectorCrtcId && p.object_id >= connectorId(0) &&
+        p.object_id < connectorId(spec_.connectors.size())) {
+      const size_t index = p.object_id - connectorId(0);
+      if (p.value == 0) {
+        connector_crtc_.erase(index);
+      } else {
+        connector_crtc_[index] = static_cast<uint32_t>(p.value);
+      }
     }
   }
   if (fb) {
+    const uint32_t on =
+        planes_.at(fb_plane).crtc_id != 0 ? planes_.at(fb_plane).crtc_id : ids::kCrtc;
     if (flags.page_flip_event) {
-      return startFlip(*fb, user_data);
+      return startFlip(on, *fb, user_data);
     }
-    crtc_.fb_id = *fb;
+    crtcs_.at(on).fb_id = *fb;
   }
   return Ok{};
 }
@@ -361,15 +426,22 @@ Status FakeDrmDevice::setCrtc(uint32_t crtc_id, uint32_t fb_id, uint32_t x, uint
   if (!record_->master) {
     return fail(call, "Permission denied");
   }
-  if (crtc_id != ids::kCrtc) {
+  if (crtcs_.count(crtc_id) == 0) {
     return fail(call, "No such file or directory");
   }
   record_->calls.push_back(call);
   record_->set_crtcs.push_back(SetCrtcCall{crtc_id, fb_id, x, y, connector_ids, mode});
-  crtc_.fb_id = fb_id;
-  crtc_.x = x;
-  crtc_.y = y;
-  crtc_.mode = mode;
+  DrmCrtcInfo& c = crtcs_.at(crtc_id);
+  c.fb_id = fb_id;
+  c.x = x;
+  c.y = y;
+  c.mode = mode;
+  for (auto it = connector_crtc_.begin(); it != connector_crtc_.end();) {
+    it = it->second == crtc_id ? connector_crtc_.erase(it) : std::next(it);
+  }
+  for (uint32_t id : connector_ids) {
+    connector_crtc_[id - connectorId(0)] = crtc_id;
+  }
   return Ok{};
 }
 
@@ -378,14 +450,14 @@ Status FakeDrmDevice::pageFlip(uint32_t crtc_id, uint32_t fb_id, uint64_t user_d
   if (!record_->master) {
     return fail(call, "Permission denied");
   }
-  if (crtc_id != ids::kCrtc || !crtc_.mode) {
+  if (crtcs_.count(crtc_id) == 0 || !crtcs_.at(crtc_id).mode) {
     return fail(call, "Invalid argument");
   }
   if (pending_flip_) {
     return fail(call, "Device or resource busy");
   }
   record_->calls.push_back(call);
-  return startFlip(fb_id, user_data);
+  return startFlip(crtc_id, fb_id, user_data);
 }
 
 Result<std::vector<PageFlipEvent>> FakeDrmDevice::readEvents() {

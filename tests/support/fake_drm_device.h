@@ -1,7 +1,9 @@
 #pragma once
-// A fake DrmDevice for the KMS display's tests: one CRTC, one encoder, an
-// overlay plane and a primary plane, and connectors the test scripts (names,
-// status, modes, which is preferred). It can refuse atomic, refuse the
+// A fake DrmDevice for the KMS display's tests: one CRTC (or more), one
+// encoder per connector, an overlay plane and a primary plane (and, on
+// request, a second primary plane), and connectors the test scripts (names,
+// status, modes, which is preferred). The console shows on the first CRTC,
+// driving the first connected connector that has modes. It can refuse atomic, refuse the
 // TEST_ONLY commit, or belong to a card whose DRM master another process
 // holds; the test unplugs and replugs connectors and completes page flips
 // itself (the fd is an eventfd that becomes readable; the event carries the
@@ -26,11 +28,13 @@
 namespace lenslet::testing {
 
 namespace fake_drm {
-constexpr uint32_t kCrtc = 31;
-constexpr uint32_t kEncoder = 21;
+constexpr uint32_t kCrtc = 31;     // the first CRTC; more are kCrtc + 1, ...
+constexpr uint32_t kEncoder = 21;  // the first connector's; the i-th's is kEncoder + i
 constexpr uint32_t kOverlayPlane = 40;
 constexpr uint32_t kPrimaryPlane = 41;
-constexpr uint32_t kConsoleFb = 7;  // what the CRTC shows before the display starts
+constexpr uint32_t kConsolePlane = 42;  // FakeCardSpec::console_on_second_primary
+constexpr uint32_t kConsoleFb = 7;      // what the CRTC shows before the display starts
+constexpr uint32_t kLeftoverFb = 8;     // FakeCardSpec::overlay_left_on
 constexpr uint8_t kPoison = 0xA5;
 // Property ids.
 constexpr uint32_t kConnectorCrtcId = 101;
@@ -53,6 +57,15 @@ struct FakeCardSpec {
   bool refuse_test_commit = false;        // TEST_ONLY commits fail with EINVAL
   bool master_elsewhere = false;          // not master; drmSetMaster fails with EBUSY
   uint32_t pitch_padding = 64;            // bytes added to each row's pitch
+  int crtc_count = 1;  // CRTCs kCrtc, kCrtc + 1, ...; every encoder can drive each
+  // A second primary plane (kConsolePlane, listed last) scans the console
+  // out, instead of kPrimaryPlane.
+  bool console_on_second_primary = false;
+  // The overlay plane still shows kLeftoverFb on kCrtc (a previous DRM master's).
+  bool overlay_left_on = false;
+  // Flips complete at once but their events are never delivered
+  // (completeFlip() returns false; deliverLateEvent() sends one).
+  bool lose_flip_events = false;
 };
 
 struct AtomicCommitCall {
@@ -104,7 +117,14 @@ class FakeDrmDevice final : public hal::kms::DrmDevice {
   void masterTakenElsewhere(bool taken);
   void unplug(const std::string& name);
   void replug(const std::string& name, std::vector<hal::kms::DrmModeInfo> modes);
-  const hal::kms::DrmCrtcInfo& crtcState() const { return crtc_; }
+  const hal::kms::DrmCrtcInfo& crtcState(uint32_t id = fake_drm::kCrtc) const {
+    return crtcs_.at(id);
+  }
+  const hal::kms::DrmPlaneInfo& planeState(uint32_t id) const { return planes_.at(id); }
+  // The CRTC driving connector i (0 if none).
+  uint32_t connectorCrtc(size_t index) const;
+  // Delivers an event with this user data now, as one that arrives late.
+  void deliverLateEvent(uint64_t user_data);
   int probes() const { return probes_; }
 
   const std::string& path() const override { return path_; }
@@ -144,7 +164,7 @@ class FakeDrmDevice final : public hal::kms::DrmDevice {
     std::vector<uint8_t> memory;
   };
   Error fail(const std::string& call, const char* what) const;
-  Status startFlip(uint32_t fb_id, uint64_t user_data);
+  Status startFlip(uint32_t crtc_id, uint32_t fb_id, uint64_t user_data);
   FakeConnector* byName(const std::string& name);
 
   std::string path_;
@@ -152,9 +172,11 @@ class FakeDrmDevice final : public hal::kms::DrmDevice {
   std::shared_ptr<FakeDrmRecord> record_;
   hal::UniqueFd event_fd_;
   bool atomic_cap_ = false;
-  hal::kms::DrmCrtcInfo crtc_;
-  std::map<uint32_t, Buffer> buffers_;  // by handle
-  std::map<uint32_t, uint32_t> fbs_;    // fb id -> handle
+  std::map<uint32_t, hal::kms::DrmCrtcInfo> crtcs_;
+  std::map<uint32_t, hal::kms::DrmPlaneInfo> planes_;
+  std::map<size_t, uint32_t> connector_crtc_;  // connector index -> CRTC
+  std::map<uint32_t, Buffer> buffers_;         // by handle
+  std::map<uint32_t, uint32_t> fbs_;           // fb id -> handle
   std::map<uint32_t, hal::kms::DrmModeInfo> blobs_;
   std::optional<uint64_t> pending_flip_;  // user data of the flip in flight
   std::vector<hal::kms::PageFlipEvent> ready_;

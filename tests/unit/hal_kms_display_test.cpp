@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <poll.h>
 #include <toml++/toml.h>
 
 #include "hal/backend_registry.h"
@@ -45,6 +46,7 @@ FakeCardSpec usualCard() {
   spec.connectors = {{"DP-1", ConnectorStatus::Disconnected, {}},
                      {"HDMI-A-1", ConnectorStatus::Connected, panelModes()},
                      {"HDMI-A-2", ConnectorStatus::Connected, {fakeMode(32, 16, 60, true)}}};
+  spec.crtc_count = 2;  // HDMI-A-2 can have a CRTC of its own
   return spec;
 }
 
@@ -133,6 +135,46 @@ TEST(HalKmsSelection, ConnectorByNameAndConfiguredMode) {
   ASSERT_TRUE(display);
   EXPECT_EQ(display->connectorName(), "HDMI-A-2");
   EXPECT_EQ(display->currentMode()->name, "32x16@60");
+}
+
+TEST(HalKmsSelection, AConnectorWithoutACrtcGetsAFreeOneAndExitRestoresExactlyThat) {
+  Rig rig;
+  KmsOptions options;
+  options.connector = "HDMI-A-2";  // the console is on HDMI-A-1, CRTC kCrtc
+  std::unique_ptr<KmsDisplay> display = rig.openOk(options);
+  ASSERT_TRUE(display);
+  const uint32_t free_crtc = fake::kCrtc + 1;
+  const FakeDrmRecord& rec = rig.record();
+  ASSERT_FALSE(rec.commits.empty());
+  EXPECT_EQ(requestValue(rec.commits.back().request, 11 + 2, fake::kConnectorCrtcId), free_crtc);
+  EXPECT_EQ(rig.device().connectorCrtc(1), fake::kCrtc);  // HDMI-A-1 keeps its console
+  EXPECT_EQ(rig.device().crtcState(fake::kCrtc).fb_id, fake::kConsoleFb);
+  EXPECT_TRUE(rig.device().crtcState(free_crtc).mode.has_value());
+
+  const std::shared_ptr<FakeDrmRecord> kept = rig.cards.record(kCard);
+  display.reset();
+  // The free CRTC goes off again; the console's CRTC is not touched.
+  ASSERT_EQ(kept->set_crtcs.size(), 1u);
+  const SetCrtcCall& restore = kept->set_crtcs.back();
+  EXPECT_EQ(restore.crtc_id, free_crtc);
+  EXPECT_EQ(restore.fb_id, 0u);
+  EXPECT_TRUE(restore.connectors.empty());
+  EXPECT_FALSE(restore.mode.has_value());
+}
+
+TEST(HalKmsSelection, NoFreeCrtcIsAnErrorNotTheOtherScreensCrtc) {
+  Rig rig;
+  FakeCardSpec spec = usualCard();
+  spec.crtc_count = 1;
+  rig.cards.add(kCard, spec);
+  KmsOptions options;
+  options.connector = "HDMI-A-2";
+  Result<std::unique_ptr<KmsDisplay>> display = rig.open(options);
+  ASSERT_FALSE(display.ok());
+  EXPECT_TRUE(contains(display.error().message, "HDMI-A-2: no free CRTC"))
+      << display.error().message;
+  EXPECT_TRUE(rig.record().commits.empty());
+  EXPECT_TRUE(rig.record().set_crtcs.empty());
 }
 
 TEST(HalKmsSelection, UnknownOrDisconnectedConnectorIsAnErrorListingThem) {
@@ -234,6 +276,30 @@ TEST(HalKmsCommit, AtomicTestOnlyBeforeTheBlockingModeset) {
   EXPECT_TRUE(rig.logged("<6>kms: /dev/dri/card0 HDMI-A-1: atomic modesetting"));
   EXPECT_EQ(rec.live_buffers, 3);
   EXPECT_EQ(rec.set_crtcs.size(), 0u);
+}
+
+TEST(HalKmsCommit, TheConsolesPrimaryPlaneIsUsedAndLeftoverPlanesAreSwitchedOff) {
+  Rig rig;
+  FakeCardSpec spec = usualCard();
+  spec.console_on_second_primary = true;  // primary kConsolePlane scans the console out
+  spec.overlay_left_on = true;            // and a previous master left the overlay on
+  rig.cards.add(kCard, spec);
+  std::unique_ptr<KmsDisplay> display = rig.openOk();
+  ASSERT_TRUE(display);
+  ASSERT_TRUE(display->atomic());
+  const std::vector<AtomicProperty>& req = rig.record().commits.back().request;
+  EXPECT_EQ(requestValue(req, fake::kConsolePlane, fake::kPlaneFbId), 100u);
+  EXPECT_EQ(requestValue(req, fake::kConsolePlane, fake::kPlaneCrtcId), fake::kCrtc);
+  EXPECT_EQ(requestValue(req, fake::kOverlayPlane, fake::kPlaneFbId), 0u);
+  EXPECT_EQ(requestValue(req, fake::kOverlayPlane, fake::kPlaneCrtcId), 0u);
+  EXPECT_TRUE(std::none_of(req.begin(), req.end(), [](const AtomicProperty& p) {
+    return p.object_id == fake::kPrimaryPlane;
+  }));
+  EXPECT_EQ(rig.device().planeState(fake::kOverlayPlane).fb_id, 0u);
+  EXPECT_TRUE(rig.logged("plane 40 was left on by a previous DRM master; switching it off"));
+  // Frames go to the same plane.
+  ASSERT_TRUE(display->present(frame(kW, kH, 1, 1, 1), 1).ok());
+  EXPECT_EQ(rig.record().commits.back().request.front().object_id, fake::kConsolePlane);
 }
 
 TEST(HalKmsCommit, LegacyWhenTheDriverRefusesAtomic) {
@@ -406,6 +472,66 @@ TEST(HalKmsFlip, AFailedFlipIsAnErrorAndTheNextPresentTriesAgain) {
 }
 
 // ---------------------------------------------------------------- master
+
+TEST(HalKmsFlip, AFlipWithoutAnEventIsGivenUpAndItsLateEventIsDrainedNotSpunOn) {
+  Rig rig;
+  FakeCardSpec spec = usualCard();
+  spec.lose_flip_events = true;
+  rig.cards.add(kCard, spec);
+  int64_t now = 0;
+  KmsOptions options;
+  options.flip_timeout_ms = 500;
+  options.now_ns = [&now] { return now; };
+  std::unique_ptr<KmsDisplay> display = rig.openOk(options);
+  ASSERT_TRUE(display);
+  ASSERT_TRUE(display->present(frame(kW, kH, 1, 1, 1), 1).ok());
+  EXPECT_TRUE(display->flipPending());
+  now = 499'000'000;
+  EXPECT_FALSE(display->takeFlip().has_value());
+  EXPECT_TRUE(display->flipPending());  // not yet
+  now = 500'000'000;
+  EXPECT_FALSE(display->takeFlip().has_value());
+  EXPECT_FALSE(display->flipPending());
+  EXPECT_EQ(display->stats().flip_timeouts, 1u);
+  EXPECT_TRUE(rig.logged("no flip event for frame 1 after 500 ms; giving it up"));
+
+  // Its event comes after all: the fd is readable with nothing in flight.
+  rig.device().deliverLateEvent(1);
+  pollfd pfd{display->eventFd(), POLLIN, 0};
+  ASSERT_EQ(::poll(&pfd, 1, 0), 1);
+  EXPECT_FALSE(display->takeFlip().has_value());
+  EXPECT_EQ(display->stats().stale_events, 1u);
+  EXPECT_EQ(::poll(&pfd, 1, 0), 0);  // drained: a level-triggered loop would not spin
+
+  // The next frame goes to a buffer that is not on screen (frame 1's is).
+  ASSERT_TRUE(display->present(frame(kW, kH, 2, 2, 2), 2).ok());
+  ASSERT_EQ(rig.record().flips.size(), 2u);
+  EXPECT_NE(rig.record().flips[1].fb_id, rig.record().flips[0].fb_id);
+  EXPECT_NE(rig.record().flips[1].fb_id, 100u);  // nor the modeset's black one, still mapped
+}
+
+TEST(HalKmsFlip, AFlipThatTimesOutLetsTheQueuedFrameGo) {
+  Rig rig;
+  FakeCardSpec spec = usualCard();
+  spec.lose_flip_events = true;
+  rig.cards.add(kCard, spec);
+  int64_t now = 0;
+  KmsOptions options;
+  options.now_ns = [&now] { return now; };
+  std::unique_ptr<KmsDisplay> display = rig.openOk(options);
+  ASSERT_TRUE(display);
+  ASSERT_TRUE(display->present(frame(kW, kH, 1, 1, 1), 1).ok());
+  ASSERT_TRUE(display->present(frame(kW, kH, 2, 2, 2), 2).ok());  // queued behind it
+  EXPECT_EQ(rig.record().flips.size(), 1u);
+  now = 1'000'000'000;  // the default timeout, 1 s
+  ASSERT_TRUE(display->present(frame(kW, kH, 3, 3, 3), 3).ok());
+  // Frame 2 went out when frame 1 was given up; frame 3 waits behind it.
+  ASSERT_EQ(rig.record().flips.size(), 2u);
+  EXPECT_EQ(rig.record().flips[1].user_data, 2u);
+  EXPECT_TRUE(display->frameQueued());
+  EXPECT_EQ(display->stats().flip_timeouts, 1u);
+  EXPECT_EQ(display->stats().commit_failures, 0u);
+}
 
 TEST(HalKmsMaster, HeldByAnotherProcessIsAClearRetryableError) {
   Rig rig;

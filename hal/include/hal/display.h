@@ -68,6 +68,8 @@ struct DisplayStats {
   uint64_t flips = 0;      // completed flips
   uint64_t replaced = 0;   // queued frames replaced by a newer present()
   uint64_t commit_failures = 0;
+  uint64_t flip_timeouts = 0;  // flips whose completion never came (given up, see takeFlip())
+  uint64_t stale_events = 0;   // completions read while no flip was in flight, dropped
 };
 
 class Display {
@@ -101,7 +103,12 @@ class Display {
   // Runs on: event loop.
   virtual int eventFd() const = 0;
 
-  // The next completed (or failed) flip, without blocking.
+  // The next completed (or failed) flip, without blocking. With no flip in
+  // flight, whatever made eventFd() readable (a completion that came after
+  // its flip was given up) is read and dropped, so a level-triggered loop
+  // does not spin on it. A flip whose completion the backend says will not
+  // come (flipTimedOutDevice()) is given up here and in present(): it
+  // counts in stats().flip_timeouts, and the queued frame goes out.
   // Runs on: event loop.
   std::optional<FlipEvent> takeFlip();
 
@@ -138,12 +145,27 @@ class Display {
   // Runs on: event loop.
   virtual std::optional<int64_t> takeCompletedFlipDevice() = 0;
 
+  // Reads and drops completions while no flip is in flight; returns how many.
+  // Default: none.
+  // Runs on: event loop.
+  virtual int discardEventsDevice() { return 0; }
+
+  // Whether the flip in flight has waited too long for its completion (the
+  // backend forgets it then; a late completion is dropped as stale).
+  // Default: never.
+  // Runs on: event loop.
+  virtual bool flipTimedOutDevice() { return false; }
+
  private:
   std::optional<DisplayMode> mode_;
   std::optional<uint64_t> in_flight_;        // sequence of the committed frame
   std::optional<uint64_t> queued_sequence_;  // a frame waits in queued_
   cv::Mat queued_;
   std::deque<FlipEvent> failed_;  // deferred commit failures, for takeFlip()
+  // Gives up a flip in flight that timed out; true if it did.
+  bool dropTimedOutFlip();
+  // Commits the queued frame, if any (after a flip completed or was given up).
+  void commitQueued(int64_t timestamp_ns);
   DisplayStats stats_;
 };
 
