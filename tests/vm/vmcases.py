@@ -17,11 +17,14 @@ from vmtest import (ROOT, Fail, Session, Skip, Vm, compare_region, kept_png, not
                     read_ppm, region_bytes, run, write)
 
 PANEL_W, PANEL_H = 3840, 2160
-# The model the cases render with. "points" until the polygon renderer's
-# Embree abort on AVX2 CPUs is fixed (then "polygon"); the same in the guest
-# and on the host either way.
+# The model the cases render with: the point cloud, whose EIA is the same
+# bit for bit in the guest and on the host. The polygon model's is not
+# (about 1.6 % of the lens-array pixels differ, up to 128 levels: Embree's
+# SSE kernels take approximate reciprocals, whose low bits qemu's emulation
+# need not share with the host CPU), and under TCG one polygon frame takes
+# about 100 s. Embree's kernel family is pinned the same way in both.
 METHOD = os.environ.get("LENSLET_VM_METHOD", "points")
-EMBREE_CONFIG = "isa=sse4.2\n"
+EMBREE_ISA = "sse4.2"
 # The button script of the kms case: preset 3 ("far", 53 mm) after 1 s.
 KMS_BUTTONS = "1000 press preset3\n1100 release preset3\n"
 KMS_PRESET_MM = 53
@@ -37,6 +40,7 @@ def unit_config(camera=None, buttons="sim", extra=""):
     with open(os.path.join(ROOT, "config", "lenslet.toml")) as f:
         text = f.read()
     text = text.replace('method = "polygon"', 'method = "%s"' % METHOD, 1)
+    text = text.replace('embree_isa = "auto"', 'embree_isa = "%s"' % EMBREE_ISA, 1)
     if camera:
         text = text.replace('[camera]\nbackend = "kinect2"', '[camera]\nbackend = "%s"' % camera, 1)
     text = text.replace('[buttons]\nbackend = "gpiod"', '[buttons]\nbackend = "%s"' % buttons, 1)
@@ -44,9 +48,8 @@ def unit_config(camera=None, buttons="sim", extra=""):
 
 
 def host_run(ctx, cmd, cwd, what):
-    """A host command of the build (offline render, record), in cwd with the Embree pin."""
+    """A host command of the build (offline render, record), in cwd."""
     os.makedirs(cwd, exist_ok=True)
-    write(os.path.join(cwd, ".embree3"), EMBREE_CONFIG)
     r = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     if r.returncode != 0:
         raise Fail("%s failed (exit %d): %s" % (what, r.returncode, r.stdout[-1500:]))
@@ -59,7 +62,6 @@ def prepare(ctx, names):
     os.makedirs(data)
     extra = [(os.path.join(data, "guest"), "/data")]
     guest = os.path.join(data, "guest")
-    write(os.path.join(guest, ".embree3"), EMBREE_CONFIG)
     # One frame of the simulated camera, recorded: the guest plays it
     # through the replay camera, the host renders it offline. A plane at a
     # small resolution: under TCG a full 512 x 424 frame takes a minute.
@@ -236,4 +238,196 @@ def case_kms(ctx, out):
         session.check(a[2] != screen[2], "after lensletd stops, its last frame is gone")
     else:
         session.check(False, "screendumps before and after the service")
+    finish(session, out)
+
+
+# --- systemd -------------------------------------------------------------------
+
+ROOTFS_PACKAGES = "systemd,systemd-sysv,udev,dbus,kmod"
+# Modules of the systemd guest: its disk, its file system, the panel.
+BOOT_MODULES = ["virtio_pci", "virtio_blk", "ext4", "crc32c_generic"]
+ROOT_MODULES = ["bochs", "virtio_pci", "virtio_blk", "ext4", "crc32c_generic"]
+
+VMTEST_UNIT = """[Unit]
+Description=Lenslet VM tier: the case script, talking to the host on ttyS0
+After=basic.target systemd-udev-trigger.service systemd-sysusers.service
+[Service]
+Type=oneshot
+ExecStart=/cases/systemd.sh
+ExecStopPost=/bin/sh -c 'echo "VMTEST_DONE rc=$EXIT_STATUS" >/dev/ttyS0; systemctl poweroff --force --force'
+StandardInput=tty
+StandardOutput=tty
+StandardError=tty
+TTYPath=/dev/ttyS0
+TTYReset=no
+[Install]
+WantedBy=multi-user.target
+"""
+
+BOOT_INIT = """#!/bin/sh
+# Mounts the root file system on /dev/vda and hands over to systemd.
+export PATH=/bin
+mount -t proc proc /proc
+mount -t sysfs sys /sys
+mount -t devtmpfs dev /dev
+modprobe virtio_pci
+modprobe virtio_blk
+modprobe crc32c_generic
+modprobe ext4
+n=0; while [ ! -e /dev/vda ] && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done
+mkdir -p /newroot
+mount -t ext4 -o rw /dev/vda /newroot || { echo "VMTEST_SAY cannot mount /dev/vda"; poweroff -f; }
+umount /proc /sys
+mount --move /dev /newroot/dev
+exec switch_root /newroot /sbin/init
+"""
+
+
+def copy_modules(kdir, version, root, modules):
+    from vmtest import copy_into  # noqa: E402
+    for mod in modules:
+        out = run(["modprobe", "-d", kdir, "-S", version, "--show-depends", mod]).stdout
+        for line in out.splitlines():
+            parts = line.split()
+            if parts and parts[0] == "insmod":
+                copy_into(root, parts[1], parts[1][len(kdir):])
+    for f in ["modules.order", "modules.builtin", "modules.builtin.modinfo"]:
+        src = os.path.join(kdir, "lib/modules", version, f)
+        if os.path.exists(src):
+            copy_into(root, src, src[len(kdir):])
+    run(["depmod", "-b", root, version])
+
+
+def prepare_systemd(ctx):
+    """The Debian root file system (mmdebstrap, cached), Lenslet installed
+    into it with cmake --install, as an ext4 image; and a busybox initramfs
+    that mounts it."""
+    from vmtest import copy_into, ensure_tools, ldd_closure  # noqa: E402
+    ensure_tools(["mmdebstrap", "mkfs.ext4"])
+    cache = ctx.cache
+    base = os.path.join(cache, "rootfs-base.tar")
+    if not os.path.exists(base):
+        note("mmdebstrap: a Debian root file system with %s (once; cached)" % ROOTFS_PACKAGES)
+        codename = run(["sh", "-c", ". /etc/os-release && echo $VERSION_CODENAME"]).stdout.strip()
+        r = subprocess.run(["mmdebstrap", "--variant=apt", "--include=" + ROOTFS_PACKAGES,
+                            "--format=tar", codename, base + ".part"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if r.returncode != 0:
+            raise Skip("mmdebstrap failed (no Debian mirror?): " + r.stdout[-800:])
+        os.rename(base + ".part", base)
+    root = os.path.join(cache, "systemd-root")
+    shutil.rmtree(root, ignore_errors=True)
+    os.makedirs(root)
+    run(["tar", "-xpf", base, "--numeric-owner", "-C", root])
+    run(["cmake", "--install", ctx.build], env=dict(os.environ, DESTDIR=root))
+    for lib in ldd_closure([ctx.lensletd, ctx.lenslet]):
+        if not os.path.exists(os.path.join(root, lib.lstrip("/"))):
+            copy_into(root, lib)
+    for font in FONTS:
+        if os.path.exists(font):
+            copy_into(root, font)
+    copy_modules(ctx.kdir, ctx.version, root, ROOT_MODULES)
+    # The case: its script, the recording, the configurations.
+    gdir = os.path.join(os.path.dirname(os.path.abspath(__file__)), "guest", "cases")
+    for f in ["lib.sh", "systemd.sh"]:
+        copy_into(root, os.path.join(gdir, f), "/cases/" + f)
+        os.chmod(os.path.join(root, "cases", f), 0o755)
+    share = "/usr/local/share/lenslet-vm"
+    shutil.copytree(os.path.join(ctx.data, "guest", "rec"), os.path.join(root, share.lstrip("/"), "rec"))
+    # As in the kms case: the replay camera on the recorded frame, preset3 pressed.
+    config = unit_config(camera="replay", buttons="sim", extra=REPLAY.replace(
+        "[camera.replay]\n", '[camera.replay]\nfolder = "%s/rec"\n' % share) +
+        '[buttons.sim]\nscript = """\n%s"""\n' % KMS_BUTTONS)
+    unit_cfg = systemd_config_path(ctx)
+    write(os.path.join(root, unit_cfg.lstrip("/")), config)
+    write(os.path.join(root, "cases", "stall.toml"), unit_config(
+        camera="sim", buttons="sim",
+        extra='[camera.sim]\ngenerator = "plane"\nfps = 5.0\n'
+              '[camera.sim.plane]\nwidth = %d\nheight = %d\n'
+              '[[camera.sim.faults]]\nkind = "stall"\nat_ms = 3000\nduration_ms = 600000\n' % SIM_SIZE))
+    # The driver unit; nothing else on the consoles.
+    write(os.path.join(root, "etc/systemd/system/vmtest.service"), VMTEST_UNIT)
+    wants = os.path.join(root, "etc/systemd/system/multi-user.target.wants")
+    os.makedirs(wants, exist_ok=True)
+    os.symlink("/etc/systemd/system/vmtest.service", os.path.join(wants, "vmtest.service"))
+    for unit in ["serial-getty@ttyS0.service", "getty@tty1.service", "systemd-timesyncd.service",
+                 "apt-daily.timer", "apt-daily-upgrade.timer", "e2scrub_all.timer",
+                 "fstrim.timer", "systemd-networkd.service", "dpkg-db-backup.timer"]:
+        link = os.path.join(root, "etc/systemd/system", unit)
+        if not os.path.lexists(link):
+            os.symlink("/dev/null", link)
+    write(os.path.join(root, "etc/hostname"), "lenslet-vm\n")
+    write(os.path.join(root, "etc/fstab"), "/dev/vda / ext4 rw 0 1\n")
+    image = os.path.join(cache, "systemd-root.ext4")
+    if os.path.exists(image):
+        os.unlink(image)
+    run(["mkfs.ext4", "-q", "-F", "-L", "lenslet", "-d", root, image, "1500M"])
+    note("systemd root image %s" % image)
+    # The initramfs that mounts it.
+    boot = os.path.join(cache, "boot-initramfs")
+    shutil.rmtree(boot, ignore_errors=True)
+    for d in ["bin", "proc", "sys", "dev"]:
+        os.makedirs(os.path.join(boot, d))
+    copy_into(boot, shutil.which("busybox"), "/bin/busybox")
+    for applet in run([shutil.which("busybox"), "--list"]).stdout.split():
+        if applet != "busybox":
+            os.symlink("busybox", os.path.join(boot, "bin", applet))
+    copy_modules(ctx.kdir, ctx.version, boot, BOOT_MODULES)
+    write(os.path.join(boot, "init"), BOOT_INIT)
+    os.chmod(os.path.join(boot, "init"), 0o755)
+    cpio = os.path.join(cache, "boot-initramfs.cpio")
+    files = run(["sh", "-c", "cd '%s' && find . | LC_ALL=C sort" % boot]).stdout
+    with open(cpio, "wb") as out:
+        subprocess.run(["cpio", "-o", "-H", "newc", "--quiet"], cwd=boot, input=files.encode(),
+                       stdout=out, check=True)
+    return image, cpio
+
+
+def systemd_config_path(ctx):
+    """The --config= of the configured unit (build/systemd/lenslet.service)."""
+    with open(os.path.join(ctx.build, "systemd", "lenslet.service")) as f:
+        m = re.search(r"^ExecStart=\S+ --config=(\S+)", f.read(), re.M)
+    if not m:
+        raise Fail("the configured lenslet.service has no --config= in ExecStart")
+    return m.group(1)
+
+
+def case_systemd(ctx, out):
+    """The installed unit under real systemd and udev, on bochs-drm."""
+    image, cpio = prepare_systemd(ctx)
+    eia = read_png(os.path.join(ctx.data, "kms-offline-eia.png"))
+    x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2
+
+    def handler(session, words):
+        if words[0] == "screendump-until-eia":
+            return screendump_until(session.vm, words[1], float(words[2]), x0, y0, eia,
+                                    ctx.args.tolerance)
+        return "unknown"
+
+    devices = BOCHS_4K + ["-drive", "file=%s,format=raw,if=virtio,snapshot=on,cache=unsafe" % image]
+    vm = Vm(out, ctx.kernel(), cpio, "vmcase=systemd systemd.show_status=0", devices)
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=480)
+    finally:
+        vm.stop()
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    for name in ["systemd-before", "systemd-running", "systemd-after"]:
+        if os.path.exists(os.path.join(out, name + ".ppm")):
+            kept_png(out, name)
+    shutil.copy(os.path.join(ctx.data, "kms-offline-eia.png"), os.path.join(out, "offline-eia.png"))
+    before, after = os.path.join(out, "systemd-before.ppm"), os.path.join(out, "systemd-after.ppm")
+    if os.path.exists(before) and os.path.exists(after):
+        session.check(read_ppm(before)[2] == read_ppm(after)[2],
+                      "after systemctl stop, the screen is the console's again (equal to the "
+                      "screendump before the start)")
+    else:
+        session.check(False, "screendumps before the start and after the stop")
+    security = session.files.get("security.txt", "")
+    m = re.search(r"Overall exposure level for lenslet.service: ([0-9.]+) (\w+)", security)
+    session.check(m and float(m.group(1)) <= 2.0,
+                  "systemd-analyze security lenslet.service: exposure %s (2.0 or below, OK)" %
+                  (m.group(1) + " " + m.group(2) if m else "not found"))
+    if m:
+        note("systemd-analyze security lenslet.service: %s %s" % (m.group(1), m.group(2)))
     finish(session, out)

@@ -45,6 +45,8 @@ PACKAGES = {
     "cpio": "cpio",
     "depmod": "kmod",
     "iasl": "acpica-tools",
+    "mmdebstrap": "mmdebstrap",
+    "mkfs.ext4": "e2fsprogs",
 }
 
 
@@ -169,8 +171,7 @@ def build_initramfs(cache, kdir, version, build, extra):
             copy_into(root, src, src[len(kdir):])
     run(["depmod", "-b", root, version])
     # Our binaries and their libraries.
-    bins = [os.path.join(build, "firmware", "lensletd"), os.path.join(build, "tools", "lenslet", "lenslet")]
-    bins = [b if os.path.exists(b) else find_binary(build, os.path.basename(b)) for b in bins]
+    bins = [find_binary(build, "lensletd"), find_binary(build, "lenslet")]
     for b in bins:
         copy_into(root, b, "/usr/sbin/" + os.path.basename(b))
     for lib in ldd_closure(bins):
@@ -201,8 +202,16 @@ def build_initramfs(cache, kdir, version, build, extra):
     return image
 
 
+BINARIES = {"lensletd": "firmware/lensletd", "lenslet": "tools/lenslet/lenslet"}
+
+
 def find_binary(build, name):
-    for dirpath, _, files in os.walk(build):
+    known = os.path.join(build, BINARIES.get(name, name))
+    if os.access(known, os.X_OK):
+        return known
+    for dirpath, dirs, files in os.walk(build):
+        if "vm" in dirs:
+            dirs.remove("vm")  # our own copies in the images
         if name in files and os.access(os.path.join(dirpath, name), os.X_OK):
             return os.path.join(dirpath, name)
     raise Skip("no %s in %s (build first: scripts/build.sh)" % (name, build))
@@ -533,7 +542,7 @@ def main():
     ctx = None
     setup_error = None
     try:
-        ensure_tools(list(PACKAGES))
+        ensure_tools(["qemu-system-x86_64", "busybox", "cpio", "depmod", "iasl"])
         ctx = Context(args)
         t0 = time.monotonic()
         ctx.kdir, ctx.version = fetch_kernel(ctx.cache)

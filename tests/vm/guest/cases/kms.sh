@@ -2,7 +2,6 @@
 # kms: lensletd on the kernel's bochs-drm at 3840x2160 (atomic), the replay
 # camera playing one recorded frame, the simulated buttons pressing preset3.
 . /cases/lib.sh
-cp /data/.embree3 /tmp/
 modprobe bochs
 check "the DRM card appears" wait_for /proc/devices drm 10
 n=0; while [ ! -e /dev/dri/card0 ] && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done
