@@ -811,6 +811,7 @@ Result<std::unique_ptr<Display>> KmsDisplay::create(const BackendContext& ctx,
   reader.text("connector", options.connector);
   reader.text("mode", options.mode);
   reader.boolean("force_legacy", options.force_legacy);
+  reader.integer("flip_timeout_ms", 10, 60'000, options.flip_timeout_ms);
   if (!reader.failed() && !options.mode.empty() && !parseModeRequest(options.mode)) {
     reader.fail("mode",
                 "must read WxH or WxH@R, e.g. \"3840x2160@60\", not \"" + options.mode + "\"");

@@ -44,6 +44,7 @@
 //   connector = "HDMI-A-1"    # default: the first connected connector
 //   mode = "3840x2160@60"     # or "3840x2160" (its preferred rate); default: preferred
 //   force_legacy = false      # true: never atomic
+//   flip_timeout_ms = 1000    # a flip with no event after this long is given up, 10 .. 60000
 
 #include <cstdint>
 #include <functional>

@@ -41,6 +41,10 @@ def unit_config(camera=None, buttons="sim", extra=""):
         text = f.read()
     text = text.replace('method = "polygon"', 'method = "%s"' % METHOD, 1)
     text = text.replace('embree_isa = "auto"', 'embree_isa = "%s"' % EMBREE_ISA, 1)
+    # Under TCG the guest runs some 50 times slower than a unit: a frame may
+    # take seconds, and so may a flip's event.
+    text = text.replace("watchdog_frame_age_ms = 2000", "watchdog_frame_age_ms = 60000", 1)
+    text = text.replace("flip_timeout_ms = 1000 ", "flip_timeout_ms = 20000", 1)
     if camera:
         text = text.replace('[camera]\nbackend = "kinect2"', '[camera]\nbackend = "%s"' % camera, 1)
     text = text.replace('[buttons]\nbackend = "gpiod"', '[buttons]\nbackend = "%s"' % buttons, 1)

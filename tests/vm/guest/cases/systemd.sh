@@ -76,6 +76,7 @@ cp /tmp/good.toml "$CONFIG"
 systemctl start lenslet
 check "starts again with the good file" [ $? -eq 0 ]
 host screendump-until-eia systemd-running2 180
+check "the offline EIA is on the screen again ($reply)" [ "$reply" = ok ]
 systemctl stop lenslet
 check "systemctl stop returns 0" [ $? -eq 0 ]
 check "the service stopped cleanly (ExecMainStatus $(show ExecMainStatus))" [ "$(show ExecMainStatus)" = 0 ]
