@@ -22,7 +22,8 @@ std::string fromBytes(const unsigned char* text, size_t size) {
 }
 
 PixFormat fromV4l2(const v4l2_pix_format& pix) {
-  return PixFormat{pix.width, pix.height, pix.pixelformat, pix.bytesperline, pix.sizeimage};
+  return PixFormat{pix.width,        pix.height,    pix.pixelformat,
+                   pix.bytesperline, pix.sizeimage, std::nullopt};
 }
 
 }  // namespace
@@ -143,16 +144,34 @@ Result<PixFormat> LinuxV4l2Device::setFormat(const PixFormat& wanted) {
   return fromV4l2(fmt.fmt.pix);
 }
 
-Status LinuxV4l2Device::setFrameRate(double fps) {
+Result<std::optional<double>> LinuxV4l2Device::setFrameRate(double fps) {
+  const auto unsupported = [](int err) { return err == ENOTTY || err == EINVAL; };
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (xioctl(VIDIOC_G_PARM, &parm) < 0) {
+    if (unsupported(errno)) {
+      return std::optional<double>{};
+    }
+    return failure("VIDIOC_G_PARM", errno);
+  }
+  if ((parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME) == 0) {
+    return std::optional<double>{};  // the driver's own pace (vivid's loopback, some webcams)
+  }
   // The frame interval as a fraction: 1000 / (1000 * fps) seconds.
   parm.parm.capture.timeperframe.numerator = 1000;
   parm.parm.capture.timeperframe.denominator = static_cast<uint32_t>(std::lround(fps * 1000.0));
   if (xioctl(VIDIOC_S_PARM, &parm) < 0) {
+    if (unsupported(errno)) {
+      return std::optional<double>{};
+    }
     return failure("VIDIOC_S_PARM", errno);
   }
-  return Ok{};
+  // What the driver granted, which may be another rate.
+  const v4l2_fract granted = parm.parm.capture.timeperframe;
+  if (granted.numerator == 0 || granted.denominator == 0) {
+    return std::optional<double>{};
+  }
+  return std::optional<double>{static_cast<double>(granted.denominator) / granted.numerator};
 }
 
 Result<uint32_t> LinuxV4l2Device::requestBuffers(uint32_t count) {
@@ -219,6 +238,17 @@ Result<std::optional<DequeuedBuffer>> LinuxV4l2Device::dequeueBuffer() {
   out.sequence = buf.sequence;
   out.timestamp_ns = static_cast<int64_t>(buf.timestamp.tv_sec) * 1'000'000'000 +
                      static_cast<int64_t>(buf.timestamp.tv_usec) * 1'000;
+  switch (buf.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) {
+    case V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC:
+      out.clock = TimestampClock::Monotonic;
+      break;
+    case V4L2_BUF_FLAG_TIMESTAMP_COPY:
+      out.clock = TimestampClock::Copy;
+      break;
+    default:
+      out.clock = TimestampClock::Unknown;
+      break;
+  }
   out.error = (buf.flags & V4L2_BUF_FLAG_ERROR) != 0;
   return std::optional<DequeuedBuffer>{out};
 }

@@ -24,7 +24,7 @@ class LinuxV4l2Device final : public V4l2Device {
   Result<std::vector<FrameSizeRange>> frameSizes(uint32_t pixelformat) override;
   Result<PixFormat> format() override;
   Result<PixFormat> setFormat(const PixFormat& wanted) override;
-  Status setFrameRate(double fps) override;
+  Result<std::optional<double>> setFrameRate(double fps) override;
 
   Result<uint32_t> requestBuffers(uint32_t count) override;
   Result<BufferPlacement> queryBuffer(uint32_t index) override;

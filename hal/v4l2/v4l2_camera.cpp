@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -136,7 +137,22 @@ Status V4l2Camera::drain(V4l2Stream& stream, bool depth, bool poll_error) {
         ++corrupt_;
         return;
       }
-      CapturedImage captured{std::move(image).value(), buffer.timestamp_ns, buffer.sequence};
+      // Only a CLOCK_MONOTONIC timestamp is a capture time on our clock; a
+      // copied or unknown one (a loopback, some drivers) is replaced by
+      // the dequeue time, so that depth and colour pair by arrival.
+      int64_t timestamp_ns = buffer.timestamp_ns;
+      if (buffer.clock != TimestampClock::Monotonic) {
+        timestamp_ns = clock().nowNs();
+        if (!clock_warned_[depth ? 0 : 1]) {
+          clock_warned_[depth ? 0 : 1] = true;
+          std::fprintf(stderr,
+                       "<4>v4l2: %s node: buffer timestamps are %s, not CLOCK_MONOTONIC; frames "
+                       "are stamped when dequeued\n",
+                       depth ? "depth" : "colour",
+                       buffer.clock == TimestampClock::Copy ? "copied" : "of an unknown clock");
+        }
+      }
+      CapturedImage captured{std::move(image).value(), timestamp_ns, buffer.sequence};
       if (depth) {
         pairer_.addDepth(std::move(captured));
       } else {

@@ -108,9 +108,10 @@ class V4l2Camera final : public DepthCamera {
   V4l2Stream depth_stream_;
   V4l2Stream color_stream_;
   FramePairer pairer_;
-  uint64_t corrupt_ = 0;   // camera thread
-  uint64_t attempts_ = 0;  // camera thread
-  UniqueFd wake_fd_;       // stop() wakes the polling thread through it
+  uint64_t corrupt_ = 0;                   // camera thread
+  bool clock_warned_[2] = {false, false};  // depth, colour: the timestamp warning given
+  uint64_t attempts_ = 0;                  // camera thread
+  UniqueFd wake_fd_;                       // stop() wakes the polling thread through it
 
   mutable std::mutex counts_mutex_;
   V4l2Counts counts_;

@@ -57,6 +57,16 @@ struct PixFormat {
   uint32_t pixelformat = 0;
   uint32_t bytesperline = 0;  // 0 when asking: the driver decides
   uint32_t sizeimage = 0;
+  // From negotiateFormat(): the frame rate the driver granted, nullopt if
+  // the node sets none (no VIDIOC_S_PARM).
+  std::optional<double> fps{};
+};
+
+// Which clock a buffer's timestamp is on (V4L2_BUF_FLAG_TIMESTAMP_*).
+enum class TimestampClock {
+  Monotonic,  // CLOCK_MONOTONIC, taken by the driver at capture
+  Copy,       // copied from an output buffer (a loopback, a mem2mem device)
+  Unknown,    // the driver does not say
 };
 
 struct BufferPlacement {
@@ -68,8 +78,9 @@ struct DequeuedBuffer {
   uint32_t index = 0;
   uint32_t bytesused = 0;
   uint32_t sequence = 0;
-  int64_t timestamp_ns = 0;  // the buffer's timestamp (CLOCK_MONOTONIC on current drivers)
-  bool error = false;        // V4L2_BUF_FLAG_ERROR: the data may be corrupt
+  int64_t timestamp_ns = 0;  // the buffer's timestamp, on `clock`
+  TimestampClock clock = TimestampClock::Monotonic;
+  bool error = false;  // V4L2_BUF_FLAG_ERROR: the data may be corrupt
 };
 
 class V4l2Device {
@@ -95,7 +106,10 @@ class V4l2Device {
       uint32_t pixelformat) = 0;                              // VIDIOC_ENUM_FRAMESIZES
   virtual Result<PixFormat> format() = 0;                     // VIDIOC_G_FMT
   virtual Result<PixFormat> setFormat(const PixFormat&) = 0;  // VIDIOC_S_FMT: what the driver chose
-  virtual Status setFrameRate(double fps) = 0;                // VIDIOC_S_PARM
+  // VIDIOC_G_PARM, then VIDIOC_S_PARM: the frame rate the driver granted
+  // (its timeperframe, read back), or nullopt when the node sets none (no
+  // V4L2_CAP_TIMEPERFRAME, or G_PARM / S_PARM not supported).
+  virtual Result<std::optional<double>> setFrameRate(double fps) = 0;
 
   // VIDIOC_REQBUFS with mmap memory: the count granted (0 frees them all).
   virtual Result<uint32_t> requestBuffers(uint32_t count) = 0;

@@ -77,9 +77,13 @@ Result<PixFormat> negotiateFormat(V4l2Device& device, const FormatRequest& reque
                  sizeText(request.width, request.height) + ", the driver set " +
                  fourccName(set->pixelformat) + " " + sizeText(set->width, set->height)};
   }
-  if (Status rate = device.setFrameRate(request.fps); !rate) {
+  // A node without S_PARM keeps its own pace; one that grants another rate
+  // is taken at that rate. The caller logs either.
+  Result<std::optional<double>> rate = device.setFrameRate(request.fps);
+  if (!rate) {
     return rate.error();
   }
+  set->fps = *rate;
   return set;
 }
 

@@ -23,7 +23,8 @@ struct FormatRequest {
 };
 
 // The device must be open. Sets the format and frame rate; returns the
-// format the driver set (with its bytesperline and sizeimage).
+// format the driver set (with its bytesperline and sizeimage) and the frame
+// rate it granted (nullopt for a node that sets none: not an error).
 Result<PixFormat> negotiateFormat(V4l2Device& device, const FormatRequest& request);
 
 }  // namespace lenslet::hal::v4l2

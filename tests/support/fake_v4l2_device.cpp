@@ -40,8 +40,8 @@ void FakeV4l2Device::updateReadableLocked() {
   }
 }
 
-bool FakeV4l2Device::pushFrame(const std::vector<uint8_t>& bytes, int64_t timestamp_ns,
-                               bool error) {
+bool FakeV4l2Device::pushFrame(const std::vector<uint8_t>& bytes, int64_t timestamp_ns, bool error,
+                               hal::v4l2::TimestampClock clock) {
   const std::lock_guard lock(mutex_);
   const uint32_t sequence = sequence_++;
   if (!streaming_ || gone_ || queued_.empty()) {
@@ -53,7 +53,8 @@ bool FakeV4l2Device::pushFrame(const std::vector<uint8_t>& bytes, int64_t timest
   const size_t n = std::min(bytes.size(), b.storage.size());
   std::copy_n(bytes.begin(), n, b.storage.begin());
   b.owner = Owner::Filled;
-  filled_.push_back(DequeuedBuffer{index, static_cast<uint32_t>(n), sequence, timestamp_ns, error});
+  filled_.push_back(
+      DequeuedBuffer{index, static_cast<uint32_t>(n), sequence, timestamp_ns, clock, error});
   updateReadableLocked();
   return true;
 }
@@ -214,10 +215,23 @@ Result<PixFormat> FakeV4l2Device::setFormat(const PixFormat& wanted) {
   return set;
 }
 
-Status FakeV4l2Device::setFrameRate(double fps) {
+Result<std::optional<double>> FakeV4l2Device::setFrameRate(double fps) {
   const std::lock_guard lock(mutex_);
-  fps_ = fps;
-  return Ok{};
+  if (refuse_rate_) {
+    return std::optional<double>{};
+  }
+  fps_ = granted_fps_.value_or(fps);
+  return std::optional<double>{fps_};
+}
+
+void FakeV4l2Device::refuseFrameRate() {
+  const std::lock_guard lock(mutex_);
+  refuse_rate_ = true;
+}
+
+void FakeV4l2Device::grantFrameRate(double granted_fps) {
+  const std::lock_guard lock(mutex_);
+  granted_fps_ = granted_fps;
 }
 
 Result<uint32_t> FakeV4l2Device::requestBuffers(uint32_t count) {

@@ -37,7 +37,12 @@ class FakeV4l2Device final : public hal::v4l2::V4l2Device {
   // size) stamped `timestamp_ns`; false (the frame is lost, the sequence
   // still advances, like a driver with no free buffer) if none is queued
   // or the node is not streaming.
-  bool pushFrame(const std::vector<uint8_t>& bytes, int64_t timestamp_ns, bool error = false);
+  bool pushFrame(const std::vector<uint8_t>& bytes, int64_t timestamp_ns, bool error = false,
+                 hal::v4l2::TimestampClock clock = hal::v4l2::TimestampClock::Monotonic);
+  // S_PARM: refused as unsupported (no V4L2_CAP_TIMEPERFRAME), or granting
+  // `granted_fps` instead of the rate asked for.
+  void refuseFrameRate();
+  void grantFrameRate(double granted_fps);
   void vanish();
   void reappear();
   // The next S_FMT answers this fourcc instead of the one asked for.
@@ -65,7 +70,7 @@ class FakeV4l2Device final : public hal::v4l2::V4l2Device {
   Result<std::vector<hal::v4l2::FrameSizeRange>> frameSizes(uint32_t pixelformat) override;
   Result<hal::v4l2::PixFormat> format() override;
   Result<hal::v4l2::PixFormat> setFormat(const hal::v4l2::PixFormat& wanted) override;
-  Status setFrameRate(double fps) override;
+  Result<std::optional<double>> setFrameRate(double fps) override;
   Result<uint32_t> requestBuffers(uint32_t count) override;
   Result<hal::v4l2::BufferPlacement> queryBuffer(uint32_t index) override;
   Result<const uint8_t*> map(const hal::v4l2::BufferPlacement& placement) override;
@@ -99,6 +104,8 @@ class FakeV4l2Device final : public hal::v4l2::V4l2Device {
   std::optional<uint32_t> forced_format_;
   std::optional<hal::v4l2::PixFormat> format_;
   double fps_ = 0.0;
+  bool refuse_rate_ = false;
+  std::optional<double> granted_fps_;
   std::vector<Buffer> buffers_;
   std::deque<uint32_t> queued_;
   std::deque<hal::v4l2::DequeuedBuffer> filled_;

@@ -253,6 +253,23 @@ TEST(HalV4l2Negotiation, ChoosesTheRequestedFormatAndRate) {
   EXPECT_EQ(fourccName(kPixYuyv), "YUYV");
 }
 
+TEST(HalV4l2Negotiation, ANodeWithoutSParmIsAcceptedAndAGrantedRateIsReadBack) {
+  auto plain = depthNode();
+  plain->refuseFrameRate();  // no V4L2_CAP_TIMEPERFRAME
+  ASSERT_TRUE(plain->open().ok());
+  Result<PixFormat> f = negotiateFormat(*plain, {"depth", kPixZ16, 16, 12, 30.0});
+  ASSERT_TRUE(f.ok()) << f.error().message;
+  EXPECT_FALSE(f->fps.has_value());
+
+  auto slow = depthNode();
+  slow->grantFrameRate(15.0);  // asked 30, the driver grants 15
+  ASSERT_TRUE(slow->open().ok());
+  Result<PixFormat> g = negotiateFormat(*slow, {"depth", kPixZ16, 16, 12, 30.0});
+  ASSERT_TRUE(g.ok()) << g.error().message;
+  ASSERT_TRUE(g->fps.has_value());
+  EXPECT_DOUBLE_EQ(*g->fps, 15.0);
+}
+
 TEST(HalV4l2Negotiation, RefusesAMissingFormatListingWhatTheNodeOffers) {
   auto node = colorNode();
   ASSERT_TRUE(node->open().ok());
@@ -364,6 +381,24 @@ TEST(HalV4l2Camera, FrameCarriesDepthInMillimetresBgrColourAndTheModel) {
   EXPECT_EQ(f.timestamp_ns, kNsPerSecond);  // the depth buffer's
   EXPECT_DOUBLE_EQ(f.camera.depth.fx, 10.0);
   EXPECT_EQ(f.camera.color.width, static_cast<int>(kW));
+}
+
+TEST(HalV4l2Camera, CopiedTimestampsAreReplacedByTheDequeueTime) {
+  Rig rig;
+  rig.depth->refuseFrameRate();  // a loopback node: no S_PARM either
+  rig.color->refuseFrameRate();
+  ASSERT_TRUE(rig.camera->start().ok());
+  Seen seen;
+  // Copied timestamps far apart (a loopback's output buffers): paired by
+  // arrival, not by these values.
+  const int64_t before = rig.clock.nowNs();
+  ASSERT_TRUE(rig.depth->pushFrame(depthBytes(*rig.depth->currentFormat(), 1000), 5, false,
+                                   TimestampClock::Copy));
+  ASSERT_TRUE(rig.color->pushFrame(yuyvBytes(*rig.color->currentFormat(), 82, 90, 240),
+                                   900 * kNsPerSecond, false, TimestampClock::Copy));
+  ASSERT_TRUE(waitUntil(*rig.camera, seen, [&] { return !seen.frames.empty(); }));
+  EXPECT_GE(seen.frames[0].timestamp_ns, before);
+  EXPECT_LE(seen.frames[0].timestamp_ns, rig.clock.nowNs());
 }
 
 TEST(HalV4l2Camera, UnpairedDepthIsDroppedAndCounted) {
