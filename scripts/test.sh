@@ -30,7 +30,8 @@ if [ "$sanitize" = thread ]; then
     -E 'PresetButtonsMoveTheSharpestPlane'
 elif [ "$sanitize" = address ]; then
   # Everything but the evaluation, which the plain run covers (3x slower here).
-  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick'
+  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick' -LE vm
 else
-  ctest --output-on-failure -j"$(nproc)"
+  # The VM tier (label vm) runs on its own: scripts/vm-test.sh.
+  ctest --output-on-failure -j"$(nproc)" -LE vm
 fi

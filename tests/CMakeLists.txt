@@ -37,6 +37,16 @@ add_test(NAME systemd_unit COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/systemd_un
   ${PROJECT_BINARY_DIR}/systemd/lenslet.service $<TARGET_FILE:lensletd>)
 set_tests_properties(systemd_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 
+# The VM tier (docs/vm-tier.md): the real lensletd against the kernel's KMS,
+# V4L2 and GPIO drivers and under real systemd, in qemu. Label "vm": the
+# plain and sanitizer suites leave it out (scripts/test.sh runs ctest -LE vm);
+# CI runs it once, through scripts/vm-test.sh. Skips (77) where qemu and the
+# rest cannot be installed.
+add_test(NAME vm_tier COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/vm/vmtest.py
+  --build ${PROJECT_BINARY_DIR})
+set_tests_properties(vm_tier PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS vm
+  RUN_SERIAL TRUE)
+
 # A real Kinect v2 over our libusb driver: brings it up and grabs a few
 # frames; skipped (exit 77) when none is attached.
 if(TARGET lenslet_hal_kinect2)

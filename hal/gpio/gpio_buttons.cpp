@@ -131,6 +131,16 @@ Status GpioButtons::requestButton(size_t index) {
                  status.error().message};
   }
   buttons_[index] = Button{std::move(requested), *level};
+  if (*level && (spec.input.bias == Bias::PullUp || spec.input.bias == Bias::PullDown)) {
+    // Linux 6.1 lets a chip that cannot bias accept the request silently,
+    // so a button with no resistor floats and may read pressed. A released
+    // button reads released once the bias works: say what to check.
+    warn("button " + inQuotes(spec.button) + " on " + buttons_[index].line->where() +
+         " reads pressed at start: held, stuck, or floating (a chip that cannot bias may accept "
+         "the " +
+         toString(spec.input.bias) + " request without applying it; fit an external " +
+         toString(spec.input.bias) + " resistor if it reads pressed while released)");
+  }
   if (*level) {
     // Held at start: the debouncers start released, so report it.
     initial_.push_back(RawEdge{index, true, clock().nowNs()});

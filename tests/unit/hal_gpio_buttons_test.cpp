@@ -149,6 +149,7 @@ TEST_F(HalGpioButtons, LinesByNameAndByChipOffsetOrLabel) {
 }
 
 TEST_F(HalGpioButtons, RequestsBothEdgesWithActiveLowAndBias) {
+  lines->drive("gpiochip0", 18, false);  // the active-high button's idle level on a pull-down
   GpioButtons buttons(clock, lines,
                       options({{"next", at("gpiochip0", 17), {}},
                                {"mode", at("gpiochip0", 18), InputConfig{false, Bias::PullDown}}}));
@@ -157,7 +158,6 @@ TEST_F(HalGpioButtons, RequestsBothEdgesWithActiveLowAndBias) {
   EXPECT_EQ(lines->inputConfig("gpiochip0", 18), (InputConfig{false, Bias::PullDown}));
   EXPECT_TRUE(warnings.empty());
   // The active-high button is pressed by driving its line high.
-  lines->drive("gpiochip0", 18, false);  // its idle level on a pull-down
   EXPECT_EQ(
       run(buttons, {Drive{100'000, "gpiochip0", 18, true}, press(200'000, "gpiochip0", 17)}, 300),
       (std::vector<std::string>{"mode press @100", "next press @200"}));
@@ -223,6 +223,17 @@ TEST_F(HalGpioButtons, AButtonHeldAtStartIsPressedFromTheStart) {
   EXPECT_EQ(
       run(buttons, {release(1'200'000, "gpiochip0", 17)}, 1500),
       (std::vector<std::string>{"next press @0", "next long-press @1000", "next release @1200"}));
+}
+
+TEST_F(HalGpioButtons, ABiasedButtonReadingPressedAtStartIsWarnedAbout) {
+  lines->drive("gpiochip0", 17, false);  // pressed, or floating low: the same reading
+  GpioButtons buttons(clock, lines, options({{"next", at("gpiochip0", 17), {}}}));
+  ASSERT_TRUE(buttons.start().ok());
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0],
+            "button 'next' on gpiochip0:17 reads pressed at start: held, stuck, or floating (a "
+            "chip that cannot bias may accept the pull-up request without applying it; fit an "
+            "external pull-up resistor if it reads pressed while released)");
 }
 
 TEST_F(HalGpioButtons, ABusyLineIsAClearErrorAndNothingStaysRequested) {

@@ -7,16 +7,21 @@ case needs on the host (configurations, a recording of the simulated
 camera, the offline renders) and returns the files to put in the initramfs.
 """
 
+import hashlib
 import os
 import re
+import math
 import shutil
+import struct
 import subprocess
 import time
+import zlib
 
 from vmtest import (ROOT, Fail, Session, Skip, Vm, compare_region, kept_png, note, read_png,
                     read_ppm, region_bytes, run, write)
 
 PANEL_W, PANEL_H = 3840, 2160
+HERE_GUEST = os.path.join(os.path.dirname(os.path.abspath(__file__)), "guest")
 # The model the cases render with: the point cloud, whose EIA is the same
 # bit for bit in the guest and on the host. The polygon model's is not
 # (about 1.6 % of the lens-array pixels differ, up to 128 levels: Embree's
@@ -93,6 +98,8 @@ def prepare(ctx, names):
              data, "lenslet render")
     # The service's own panel for that frame, on the simulated display, for
     # the status panel's text lines.
+    if "v4l2" in names:
+        prepare_v4l2(ctx)
     host_run(ctx, [ctx.lensletd, "--sim", "--config", os.path.join(guest, "kms.toml"),
                    "--replay", rec, "--frames", "40", "--dump-every", "40",
                    "--buttons", write_file(os.path.join(data, "kms-buttons.txt"), KMS_BUTTONS),
@@ -247,7 +254,8 @@ def case_kms(ctx, out):
 
 # --- systemd -------------------------------------------------------------------
 
-ROOTFS_PACKAGES = "systemd,systemd-sysv,udev,dbus,kmod"
+# procps: /bin/kill, which the unit's ExecReload runs.
+ROOTFS_PACKAGES = "systemd,systemd-sysv,udev,dbus,kmod,procps"
 # Modules of the systemd guest: its disk, its file system, the panel.
 BOOT_MODULES = ["virtio_pci", "virtio_blk", "ext4", "crc32c_generic"]
 ROOT_MODULES = ["bochs", "virtio_pci", "virtio_blk", "ext4", "crc32c_generic"]
@@ -309,7 +317,8 @@ def prepare_systemd(ctx):
     from vmtest import copy_into, ensure_tools, ldd_closure  # noqa: E402
     ensure_tools(["mmdebstrap", "mkfs.ext4"])
     cache = ctx.cache
-    base = os.path.join(cache, "rootfs-base.tar")
+    base = os.path.join(cache, "rootfs-base-%s.tar" %
+                        hashlib.sha1(ROOTFS_PACKAGES.encode()).hexdigest()[:8])
     if not os.path.exists(base):
         note("mmdebstrap: a Debian root file system with %s (once; cached)" % ROOTFS_PACKAGES)
         codename = run(["sh", "-c", ". /etc/os-release && echo $VERSION_CODENAME"]).stdout.strip()
@@ -435,3 +444,117 @@ def case_systemd(ctx, out):
     if m:
         note("systemd-analyze security lenslet.service: %s %s" % (m.group(1), m.group(2)))
     finish(session, out)
+
+
+# --- not built yet ----------------------------------------------------------------
+
+
+V4L2_SIZE = (320, 240)  # vivid's DV timings set to this (tests/vm/guest/v4l2feed.c)
+
+
+def write_png(path, width, height, rows, depth16=False):
+    """A PNG from rows of bytes: 16-bit grey (big-endian samples) or 8-bit RGB."""
+    raw = b"".join(b"\x00" + r for r in rows)
+
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 16 if depth16 else 8, 0 if depth16 else 2, 0, 0, 0)
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) +
+                chunk(b"IEND", b""))
+
+
+def yuv_grey(y):
+    """lensletd's YUYV conversion (hal/v4l2/v4l2_pixels.cpp) of (y, 128, 128)."""
+    v = 1.164 * (y - 16)
+    return max(0, min(255, int(math.floor(v + 0.5))))
+
+
+def prepare_v4l2(ctx):
+    """The frames vivid loops back (Y16 depth in mm, YUYV colour), the same
+    frames as PNGs with the camera file, and their offline EIA."""
+    w, h = V4L2_SIZE
+    data = os.path.join(ctx.data, "v4l2")
+    guest = os.path.join(ctx.data, "guest")
+    os.makedirs(data, exist_ok=True)
+    depth_rows, depth_raw, color_rows, color_raw = [], [], [], []
+    for y in range(h):
+        drow, crow, yuyv = [], bytearray(), bytearray()
+        for x in range(w):
+            inner = abs(x - w // 2) < w // 4 and abs(y - h // 2) < h // 4
+            box = abs(x - w // 2) < w // 8 and abs(y - h // 2) < h // 8
+            drow.append(0 if not inner else 1300 if box else 1500)  # mm; 0 = no depth
+            luma = 16 + (x * 7 + y * 3) % 200
+            g = yuv_grey(luma)
+            crow += bytes([g, g, g])
+            yuyv += bytes([luma, 128])  # Y, then U on even and V on odd pixels: both 128
+        depth_rows.append(b"".join(struct.pack(">H", v) for v in drow))
+        depth_raw.append(b"".join(struct.pack("<H", v) for v in drow))
+        color_rows.append(bytes(crow))
+        color_raw.append(bytes(yuyv))
+    write_png(os.path.join(data, "depth.png"), w, h, depth_rows, depth16=True)
+    write_png(os.path.join(data, "color.png"), w, h, color_rows)
+    with open(os.path.join(guest, "depth.raw"), "wb") as f:
+        f.write(b"".join(depth_raw))
+    with open(os.path.join(guest, "color.raw"), "wb") as f:
+        f.write(b"".join(color_raw))
+    f_px = round(0.714 * w, 3)
+    model = "".join("[%s]\nwidth = %d\nheight = %d\nfx = %s\nfy = %s\ncx = %s\ncy = %s\n"
+                    "distortion = [0, 0, 0, 0, 0]\n\n" % (part, w, h, f_px, f_px, (w - 1) / 2,
+                                                         (h - 1) / 2) for part in ("depth", "color"))
+    model = "description = 'vivid as an RGB-D camera (the VM tier)'\n\n" + model + \
+        "[depth_to_color]\nrotation = [1, 0, 0, 0, 1, 0, 0, 0, 1]\ntranslation_mm = [0, 0, 0]\n"
+    write(os.path.join(guest, "v4l2cam.toml"), model)
+    feeder = os.path.join(guest, "v4l2feed")
+    run(["gcc", "-static", "-O2", "-o", feeder, os.path.join(HERE_GUEST, "v4l2feed.c")])
+    write(os.path.join(guest, "v4l2.toml"), unit_config(camera="v4l2", buttons="sim", extra=(
+        '[camera.v4l2]\ndepth_device = "/dev/video0"\ncolor_device = "/dev/video2"\n'
+        'depth_format = "Y16"\ncolor_format = "YUYV"\ndepth_width = %d\ndepth_height = %d\n'
+        'color_width = %d\ncolor_height = %d\nfps = 30.0\nstall_timeout_ms = 5000\n'
+        'pairing_tolerance_ms = 100\ncamera_file = "/data/v4l2cam.toml"\n'
+        '[buttons.sim]\nscript = """\n%s"""\n') % (w, h, w, h, KMS_BUTTONS)))
+    host_run(ctx, [ctx.lenslet, "render", "--config", os.path.join(guest, "v4l2.toml"),
+                   "--camera", os.path.join(guest, "v4l2cam.toml"),
+                   "--depth", os.path.join(data, "depth.png"),
+                   "--color", os.path.join(data, "color.png"),
+                   "--method", METHOD, "--preset", str(KMS_PRESET_MM),
+                   "--out", os.path.join(data, "offline-eia.png")], data, "lenslet render (v4l2)")
+
+
+def case_v4l2(ctx, out):
+    """lensletd with the v4l2 camera on two vivid instances looping our frames."""
+    eia = read_png(os.path.join(ctx.data, "v4l2", "offline-eia.png"))
+    x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2
+
+    def handler(session, words):
+        if words[0] == "screendump-until-eia":
+            return screendump_until(session.vm, words[1], float(words[2]), x0, y0, eia,
+                                    ctx.args.tolerance)
+        return "unknown"
+
+    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=v4l2", BOCHS_4K)
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=300)
+    finally:
+        vm.stop()
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    shutil.copy(os.path.join(ctx.data, "v4l2", "offline-eia.png"), os.path.join(out, "offline-eia.png"))
+    running = os.path.join(out, "v4l2-running.ppm")
+    if os.path.exists(running):
+        kept_png(out, "v4l2-running")
+        bad, worst = compare_region(read_ppm(running), x0, y0, eia, ctx.args.tolerance)
+        session.check(bad == 0, "the lens-array region equals the EIA rendered offline from the "
+                      "same frames: %d pixels differ (largest %d)" % (bad, worst))
+    log = guest_log(session)
+    session.check("camera v4l2, display kms" in log, "lensletd runs the v4l2 camera on kms")
+    session.check("ready: preset" in log, "lensletd became ready on the vivid nodes")
+    finish(session, out)
+
+
+def case_gpio(ctx, out):
+    """pinctrl-amd on a fake ACPI device (docs/vm-tier.md, "Not done")."""
+    raise Skip("not built yet: the guest needs the spec's fake ACPI pinctrl-amd device (an SSDT, "
+               "guest RAM shared with the host, edges raised through the SCI) and a host hook "
+               "for the pin registers; see docs/vm-tier.md")
