@@ -48,8 +48,10 @@ def unit_config(camera=None, buttons="sim", extra=""):
     text = text.replace('embree_isa = "auto"', 'embree_isa = "%s"' % EMBREE_ISA, 1)
     # Under TCG the guest runs some 50 times slower than a unit: a frame may
     # take seconds, and so may a flip's event.
-    text = text.replace("watchdog_frame_age_ms = 2000", "watchdog_frame_age_ms = 60000", 1)
+    text = text.replace("watchdog_frame_age_ms = 2000", "watchdog_frame_age_ms = 600000", 1)
     text = text.replace("flip_timeout_ms = 1000 ", "flip_timeout_ms = 20000", 1)
+    # One render thread, so that the event loop keeps a vCPU of its own.
+    text = text.replace("threads = 0\n", "threads = 1\n", 1)
     if camera:
         text = text.replace('[camera]\nbackend = "kinect2"', '[camera]\nbackend = "%s"' % camera, 1)
     text = text.replace('[buttons]\nbackend = "gpiod"', '[buttons]\nbackend = "%s"' % buttons, 1)
@@ -369,6 +371,10 @@ def prepare_systemd(ctx):
         link = os.path.join(root, "etc/systemd/system", unit)
         if not os.path.lexists(link):
             os.symlink("/dev/null", link)
+    # The unit's 10 s watchdog assumes a unit's speed; under TCG the event
+    # loop can be starved that long (docs/vm-tier.md).
+    write(os.path.join(root, "etc/systemd/system/lenslet.service.d/vm-tier.conf"),
+          "[Service]\nWatchdogSec=30s\n")
     write(os.path.join(root, "etc/hostname"), "lenslet-vm\n")
     write(os.path.join(root, "etc/fstab"), "/dev/vda / ext4 rw 0 1\n")
     image = os.path.join(cache, "systemd-root.ext4")
@@ -449,7 +455,7 @@ def case_systemd(ctx, out):
 # --- not built yet ----------------------------------------------------------------
 
 
-V4L2_SIZE = (320, 240)  # vivid's DV timings set to this (tests/vm/guest/v4l2feed.c)
+V4L2_SIZE = (640, 480)  # vivid's HDMI timing (tests/vm/guest/v4l2feed.c, guest/cases/v4l2.sh)
 
 
 def write_png(path, width, height, rows, depth16=False):
@@ -482,8 +488,10 @@ def prepare_v4l2(ctx):
     for y in range(h):
         drow, crow, yuyv = [], bytearray(), bytearray()
         for x in range(w):
-            inner = abs(x - w // 2) < w // 4 and abs(y - h // 2) < h // 4
-            box = abs(x - w // 2) < w // 8 and abs(y - h // 2) < h // 8
+            # Depth only in the middle (160 x 120 px): few points, as under
+            # TCG every point costs; a nearer box in its centre.
+            inner = abs(x - w // 2) < w // 8 and abs(y - h // 2) < h // 8
+            box = abs(x - w // 2) < w // 16 and abs(y - h // 2) < h // 16
             drow.append(0 if not inner else 1300 if box else 1500)  # mm; 0 = no depth
             luma = 16 + (x * 7 + y * 3) % 200
             g = yuv_grey(luma)

@@ -6,12 +6,14 @@
  *
  *   v4l2feed CAPTURE OUTPUT FOURCC WIDTH HEIGHT FRAME.raw
  *
- * Sets the HDMI input and output, the same format on both, Loop Video on
+ * Sets the HDMI input and output to 640 x 480 (the frame's size), the same
+ * format on both, Loop Video on
  * and the OSD text off on the capture node, then streams the output until
  * killed. Prints "v4l2feed: streaming <fourcc> WxH" once the first frame is
  * queued; errors name the node and the ioctl and exit 1. */
 #include <errno.h>
 #include <fcntl.h>
+#include <linux/v4l2-dv-timings.h>
 #include <linux/videodev2.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -52,27 +54,9 @@ static void set_control(int fd, const char* node, const char* name, int value) {
   exit(1);
 }
 
-/* DV timings of width x height, progressive, about 30 Hz (vivid takes any
- * within its range: at least 14 MHz of pixel clock). */
-static struct v4l2_dv_timings timings(unsigned w, unsigned h) {
-  struct v4l2_dv_timings t;
-  memset(&t, 0, sizeof t);
-  t.type = V4L2_DV_BT_656_1120;
-  t.bt.width = w;
-  t.bt.height = h;
-  t.bt.hfrontporch = 16;
-  t.bt.hsync = 32;
-  t.bt.hbackporch = (w < 1000 ? 1000 - w : 64) - 48;
-  t.bt.vfrontporch = 4;
-  t.bt.vsync = 4;
-  t.bt.vbackporch = (h < 500 ? 500 - h : 32) - 8;
-  const unsigned long long total =
-      (unsigned long long)(w + 16 + 32 + t.bt.hbackporch) * (h + 4 + 4 + t.bt.vbackporch);
-  t.bt.pixelclock = total * 30;
-  t.bt.standards = 0;
-  t.bt.flags = 0;
-  return t;
-}
+/* vivid's HDMI output takes only standard timings (CEA-861, DMT): the
+ * smallest, 640 x 480 at 59.94 Hz. */
+static const struct v4l2_dv_timings kTimings = V4L2_DV_BT_CEA_640X480P59_94;
 
 static void set_format(int fd, const char* node, enum v4l2_buf_type type, unsigned fourcc,
                        unsigned w, unsigned h) {
@@ -94,15 +78,21 @@ static void set_format(int fd, const char* node, enum v4l2_buf_type type, unsign
 }
 
 int main(int argc, char** argv) {
-  if (argc != 7 || strlen(argv[3]) != 4) {
+  if (argc != 7 || strlen(argv[3]) < 3 || strlen(argv[3]) > 4) {
     fprintf(stderr, "usage: v4l2feed CAPTURE OUTPUT FOURCC WIDTH HEIGHT FRAME.raw\n");
     return 2;
   }
   const char* cap_node = argv[1];
   const char* out_node = argv[2];
-  const unsigned fourcc = v4l2_fourcc(argv[3][0], argv[3][1], argv[3][2], argv[3][3]);
+  const char* f = argv[3]; /* "Y16" is "Y16 " */
+  const unsigned fourcc = v4l2_fourcc(f[0], f[1], f[2], f[3] != 0 ? f[3] : ' ');
   const unsigned w = (unsigned)atoi(argv[4]);
   const unsigned h = (unsigned)atoi(argv[5]);
+  if (w != kTimings.bt.width || h != kTimings.bt.height) {
+    fprintf(stderr, "v4l2feed: the frame must be %ux%u (vivid's HDMI timing)\n",
+            kTimings.bt.width, kTimings.bt.height);
+    return 2;
+  }
   FILE* in = fopen(argv[6], "rb");
   if (in == NULL) {
     die(argv[6], "fopen");
@@ -126,11 +116,11 @@ int main(int argc, char** argv) {
   if (xioctl(out, VIDIOC_S_OUTPUT, &index) < 0) {
     die(out_node, "VIDIOC_S_OUTPUT");
   }
-  struct v4l2_dv_timings t = timings(w, h);
+  struct v4l2_dv_timings t = kTimings;
   if (xioctl(out, VIDIOC_S_DV_TIMINGS, &t) < 0) {
     die(out_node, "VIDIOC_S_DV_TIMINGS");
   }
-  t = timings(w, h);
+  t = kTimings;
   if (xioctl(cap, VIDIOC_S_DV_TIMINGS, &t) < 0) {
     die(cap_node, "VIDIOC_S_DV_TIMINGS");
   }

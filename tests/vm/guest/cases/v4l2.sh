@@ -10,8 +10,8 @@ n=0; while { [ ! -e /dev/video3 ] || [ ! -e /dev/dri/card0 ]; } && [ $n -lt 100 
 for v in 0 1 2 3; do echo "VMTEST_SAY video$v: $(cat /sys/class/video4linux/video$v/name)"; done
 check "video0 is vivid 0's capture node" [ "$(cat /sys/class/video4linux/video0/name)" = vivid-000-vid-cap ]
 check "video2 is vivid 1's capture node" [ "$(cat /sys/class/video4linux/video2/name)" = vivid-001-vid-cap ]
-W=320
-H=240
+W=640
+H=480
 /data/v4l2feed /dev/video0 /dev/video1 Y16 $W $H /data/depth.raw >/tmp/feed-depth.log 2>&1 &
 /data/v4l2feed /dev/video2 /dev/video3 YUYV $W $H /data/color.raw >/tmp/feed-color.log 2>&1 &
 check "the depth feeder streams" wait_for /tmp/feed-depth.log streaming 30
