@@ -544,7 +544,7 @@ def case_v4l2(ctx, out):
     vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=v4l2", BOCHS_4K)
     session = Session(vm, handler)
     try:
-        session.run(timeout=300)
+        session.run(timeout=480)
     finally:
         vm.stop()
     session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)

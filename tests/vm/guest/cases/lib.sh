@@ -18,14 +18,15 @@ check() {
   fi
 }
 
-# wait_for FILE PATTERN SECONDS: until FILE has a line matching PATTERN.
+# wait_for FILE PATTERN SECONDS: until FILE has a line matching PATTERN,
+# for at most SECONDS of the guest's uptime.
 wait_for() {
-  n=0
-  while [ "$n" -lt $(($3 * 10)) ]; do
+  end=$(($(cut -d. -f1 /proc/uptime) + $3))
+  while [ "$(cut -d. -f1 /proc/uptime)" -lt "$end" ]; do
     grep -q "$2" "$1" 2>/dev/null && return 0
-    sleep 0.1
-    n=$((n + 1))
+    sleep 0.2
   done
+  grep -q "$2" "$1" 2>/dev/null && return 0
   echo "VMTEST_SAY '$2' not in $1 after $3 s"
   return 1
 }

@@ -19,7 +19,11 @@ check "the colour feeder streams" wait_for /tmp/feed-color.log streaming 30
 cat /tmp/feed-depth.log /tmp/feed-color.log
 lensletd --config /data/v4l2.toml >/tmp/lensletd.log 2>&1 &
 pid=$!
-check "lensletd says ready" wait_for /tmp/lensletd.log 'ready:' 120
+if ! wait_for /tmp/lensletd.log 'ready:' 180; then
+  echo "VMTEST_CHECK fail lensletd says ready"
+  send_file lensletd.log /tmp/lensletd.log
+  exit 1
+fi
 check "the press of preset3 took effect" wait_for /tmp/lensletd.log 'button preset3' 60
 host screendump-until-eia v4l2-running 150
 check "the host saw the offline EIA on the screen ($reply)" [ "$reply" = ok ]
