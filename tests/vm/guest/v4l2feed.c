@@ -20,6 +20,7 @@
 #include <string.h>
 #include <sys/ioctl.h>
 #include <sys/mman.h>
+#include <time.h>
 #include <unistd.h>
 
 static int xioctl(int fd, unsigned long req, void* arg) {
@@ -28,6 +29,15 @@ static int xioctl(int fd, unsigned long req, void* arg) {
     r = ioctl(fd, req, arg);
   } while (r < 0 && errno == EINTR);
   return r;
+}
+
+/* An output buffer's timestamp: now, on CLOCK_MONOTONIC (a loopback may
+ * hand it on to the capture buffer). */
+static void stamp(struct v4l2_buffer* b) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  b->timestamp.tv_sec = ts.tv_sec;
+  b->timestamp.tv_usec = ts.tv_nsec / 1000;
 }
 
 static void die(const char* node, const char* what) {
@@ -153,6 +163,7 @@ int main(int argc, char** argv) {
     }
     memcpy(map, frame, frame_size < b.length ? frame_size : b.length);
     b.bytesused = frame_size < b.length ? (unsigned)frame_size : b.length;
+    stamp(&b);
     if (xioctl(out, VIDIOC_QBUF, &b) < 0) {
       die(out_node, "VIDIOC_QBUF");
     }
@@ -171,6 +182,7 @@ int main(int argc, char** argv) {
     if (xioctl(out, VIDIOC_DQBUF, &b) < 0) {
       die(out_node, "VIDIOC_DQBUF");
     }
+    stamp(&b);
     if (xioctl(out, VIDIOC_QBUF, &b) < 0) {
       die(out_node, "VIDIOC_QBUF");
     }
