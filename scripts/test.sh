@@ -29,9 +29,10 @@ if [ "$sanitize" = thread ]; then
   ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld|FirmwareService' \
     -E 'PresetButtonsMoveTheSharpestPlane|SimWorldFlicker'
 elif [ "$sanitize" = address ]; then
-  # Everything but the evaluation and the per-ISA reruns, which the plain run
-# covers (3x slower here).
-  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick|embree_isa_|SimWorldFlicker'
+  # Everything but the evaluation, the per-ISA reruns and the flicker
+  # measurement, which the plain run covers (3x slower here), and the VM tier.
+  ctest --output-on-failure -j"$(nproc)" -E 'lenslet_eval_quick|embree_isa_|SimWorldFlicker' -LE vm
 else
-  ctest --output-on-failure -j"$(nproc)"
+  # The VM tier (label vm) runs on its own: scripts/vm-test.sh.
+  ctest --output-on-failure -j"$(nproc)" -LE vm
 fi

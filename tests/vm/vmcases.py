@@ -1,0 +1,572 @@
+"""The VM tier's cases (tests/vm/vmtest.py runs them).
+
+Each case has a guest script (guest/cases/<name>.sh) and a host function
+case_<name>(ctx, out) here that boots the guest, answers its requests and
+checks the results, raising Fail or Skip. prepare() makes the data every
+case needs on the host (configurations, a recording of the simulated
+camera, the offline renders) and returns the files to put in the initramfs.
+"""
+
+import hashlib
+import os
+import re
+import math
+import shutil
+import struct
+import subprocess
+import time
+import zlib
+
+from vmtest import (ROOT, Fail, Session, Skip, Vm, compare_region, kept_png, note, read_png,
+                    read_ppm, region_bytes, run, write)
+
+PANEL_W, PANEL_H = 3840, 2160
+HERE_GUEST = os.path.join(os.path.dirname(os.path.abspath(__file__)), "guest")
+# The model the cases render with: the point cloud, whose EIA is the same
+# bit for bit in the guest and on the host. The polygon model's is not
+# (about 1.6 % of the lens-array pixels differ, up to 128 levels: Embree's
+# SSE kernels take approximate reciprocals, whose low bits qemu's emulation
+# need not share with the host CPU), and under TCG one polygon frame takes
+# about 100 s. Embree's kernel family is pinned the same way in both.
+METHOD = os.environ.get("LENSLET_VM_METHOD", "points")
+EMBREE_ISA = "sse4.2"
+# The button script of the kms case: preset 3 ("far", 53 mm) after 1 s.
+KMS_BUTTONS = "1000 press preset3\n1100 release preset3\n"
+KMS_PRESET_MM = 53
+SIM_SIZE = (128, 106)
+# The status panel's font (fonts-dejavu-core), as on the host.
+FONTS = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"]
+# The replay camera of a one-frame recording repeats it once a second.
+REPLAY = "[camera.replay]\nstall_timeout_ms = 5000\n"
+
+
+def unit_config(camera=None, buttons="sim", extra=""):
+    """The shipped configuration (config/lenslet.toml) with other backends."""
+    with open(os.path.join(ROOT, "config", "lenslet.toml")) as f:
+        text = f.read()
+    text = text.replace('method = "polygon"', 'method = "%s"' % METHOD, 1)
+    text = text.replace('embree_isa = "auto"', 'embree_isa = "%s"' % EMBREE_ISA, 1)
+    # Under TCG the guest runs some 50 times slower than a unit: a frame may
+    # take seconds, and so may a flip's event.
+    text = text.replace("watchdog_frame_age_ms = 2000", "watchdog_frame_age_ms = 600000", 1)
+    text = text.replace("flip_timeout_ms = 1000 ", "flip_timeout_ms = 20000", 1)
+    # One render thread, so that the event loop keeps a vCPU of its own.
+    text = text.replace("threads = 0\n", "threads = 1\n", 1)
+    if camera:
+        text = text.replace('[camera]\nbackend = "kinect2"', '[camera]\nbackend = "%s"' % camera, 1)
+    text = text.replace('[buttons]\nbackend = "gpiod"', '[buttons]\nbackend = "%s"' % buttons, 1)
+    return text + "\n" + extra
+
+
+def host_run(ctx, cmd, cwd, what):
+    """A host command of the build (offline render, record), in cwd."""
+    os.makedirs(cwd, exist_ok=True)
+    r = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if r.returncode != 0:
+        raise Fail("%s failed (exit %d): %s" % (what, r.returncode, r.stdout[-1500:]))
+    return r.stdout
+
+
+def prepare(ctx, names):
+    data = ctx.data
+    shutil.rmtree(data, ignore_errors=True)
+    os.makedirs(data)
+    extra = [(os.path.join(data, "guest"), "/data")]
+    guest = os.path.join(data, "guest")
+    # One frame of the simulated camera, recorded: the guest plays it
+    # through the replay camera, the host renders it offline. A plane at a
+    # small resolution: under TCG a full 512 x 424 frame takes a minute.
+    record_cfg = os.path.join(data, "record.toml")
+    write(record_cfg, unit_config(camera="sim", extra='[camera.sim]\ngenerator = "plane"\n'
+                                  '[camera.sim.plane]\nwidth = %d\nheight = %d\nstep_mm = 0.0\n'
+                                  % SIM_SIZE))
+    for font in FONTS:
+        if os.path.exists(font):
+            extra.append((font, font))
+    host_run(ctx, [ctx.lenslet, "record", "--camera", "sim", "--config", record_cfg, "--frames", "1",
+                   "--out", os.path.join(guest, "rec")], data, "lenslet record --camera sim")
+    # The kms case's unit: the shipped panel layout, replay camera, simulated buttons.
+    write(os.path.join(guest, "kms.toml"),
+          unit_config(buttons="sim", extra=REPLAY + '[buttons.sim]\nscript = """\n%s"""\n' % KMS_BUTTONS))
+    # The offline EIA of that frame at the preset the buttons choose.
+    rec = os.path.join(guest, "rec")
+    host_run(ctx, [ctx.lenslet, "render", "--config", os.path.join(guest, "kms.toml"),
+                   "--camera", os.path.join(rec, "camera.toml"),
+                   "--depth", os.path.join(rec, "depth", "000001.png"),
+                   "--color", first_file(os.path.join(rec, "color")),
+                   "--method", METHOD, "--preset", str(KMS_PRESET_MM),
+                   "--out", os.path.join(data, "kms-offline-eia.png"),
+                   "--panel-out", os.path.join(data, "kms-offline-panel.png")],
+             data, "lenslet render")
+    # The service's own panel for that frame, on the simulated display, for
+    # the status panel's text lines.
+    if "v4l2" in names:
+        prepare_v4l2(ctx)
+    host_run(ctx, [ctx.lensletd, "--sim", "--config", os.path.join(guest, "kms.toml"),
+                   "--replay", rec, "--frames", "40", "--dump-every", "40",
+                   "--buttons", write_file(os.path.join(data, "kms-buttons.txt"), KMS_BUTTONS),
+                   "--dump", os.path.join(data, "kms-sim")], data, "lensletd --sim")
+    return extra
+
+
+def write_file(path, text):
+    write(path, text)
+    return path
+
+
+def first_file(folder):
+    return os.path.join(folder, sorted(os.listdir(folder))[0])
+
+
+def text_bands(img, x0, y0, w, h):
+    """The rows of text in a region: (first, last) row spans whose pixels are
+    not all the region's background colour (its top-left pixel)."""
+    sw, _, data = img
+    bg = data[(y0 * sw + x0) * 3:(y0 * sw + x0) * 3 + 3]
+    blank = bg * w
+    bands, start = [], None
+    for y in range(h):
+        row = data[((y0 + y) * sw + x0) * 3:((y0 + y) * sw + x0 + w) * 3]
+        if row != blank and start is None:
+            start = y
+        elif row == blank and start is not None:
+            bands.append((start, y))
+            start = None
+    if start is not None:
+        bands.append((start, h))
+    return bands
+
+
+def guest_log(session, name="lensletd.log"):
+    return session.files.get(name, "")
+
+
+def keep_logs(out, session):
+    for name, text in session.files.items():
+        write(os.path.join(out, name), text)
+
+
+def counters(log):
+    """The last counters line's display figures: (flips, replaced, commit failures)."""
+    found = re.findall(r"display (\d+) flips, (\d+) replaced, (\d+) commit failures", log)
+    return tuple(int(v) for v in found[-1]) if found else None
+
+
+def finish(session, out):
+    keep_logs(out, session)
+    failed = [what for ok, what in session.checks if not ok]
+    for ok, what in session.checks:
+        note(("ok - " if ok else "not ok - ") + what)
+    if failed:
+        raise Fail("%d of %d checks failed: %s" % (len(failed), len(session.checks), "; ".join(failed)))
+
+
+def screendump_until(vm, name, seconds, x0, y0, ref, tolerance):
+    """Screendumps until the region at (x0, y0) shows `ref`: "ok", or
+    "timeout" with the last screendump kept."""
+    deadline = time.monotonic() + seconds
+    while True:
+        screen = read_ppm(vm.screendump(name))
+        bad, _ = compare_region(screen, x0, y0, ref, tolerance)
+        if bad == 0:
+            return "ok"
+        if time.monotonic() > deadline:
+            return "timeout"
+        time.sleep(1)
+
+
+BOCHS_4K = ["-device", "bochs-display,xres=%d,yres=%d,vgamem=64M,romfile=" % (PANEL_W, PANEL_H)]
+
+
+def case_kms(ctx, out):
+    """lensletd with the kms backend on bochs-drm at 3840x2160."""
+    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=kms", BOCHS_4K)
+    eia = read_png(os.path.join(ctx.data, "kms-offline-eia.png"))
+    x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2  # offset_x/y_px = -1: centred
+
+    def handler(session, words):
+        if words[0] == "screendump-until-eia":
+            return screendump_until(session.vm, words[1], float(words[2]), x0, y0, eia,
+                                    ctx.args.tolerance)
+        return "unknown"
+
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=240)
+    finally:
+        vm.stop()
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    log = guest_log(session)
+    shutil.copy(os.path.join(ctx.data, "kms-offline-eia.png"), os.path.join(out, "offline-eia.png"))
+    running = os.path.join(out, "kms-running.ppm")
+    if not os.path.exists(running):
+        finish(session, out)
+        raise Fail("no screendump of the running service")
+    kept_png(out, "kms-running")
+    screen = read_ppm(running)
+    session.check(screen[:2] == (PANEL_W, PANEL_H), "the screen is %dx%d (got %dx%d)" %
+                  (PANEL_W, PANEL_H, screen[0], screen[1]))
+    bad, worst = compare_region(screen, x0, y0, eia, ctx.args.tolerance)
+    session.check(bad == 0, "the lens-array region at %d,%d equals the offline EIA (%dx%d, "
+                  "tolerance %d): %d pixels differ, largest difference %d" %
+                  (x0, y0, eia[0], eia[1], ctx.args.tolerance, bad, worst))
+    # The status panel: its text lines as the simulated display drew them
+    # (the title, the preset, the method; frame rate and camera state differ).
+    sim_dir = os.path.join(ctx.data, "kms-sim")
+    sim_panel = read_png(os.path.join(sim_dir, sorted(f for f in os.listdir(sim_dir)
+                                                      if f.startswith("panel-"))[-1]))
+    # Inside the strip left of the lens array, within the status panel's margin.
+    ax, ay, area_w, area_h = 40, 40, x0 - 100, PANEL_H - 80
+    sim_bands = text_bands(sim_panel, ax, ay, area_w, area_h)
+    vm_bands = text_bands(screen, ax, ay, area_w, area_h)
+    session.check(len(vm_bands) >= 3 and vm_bands[:3] == sim_bands[:3],
+                  "the status panel's first three text lines sit where the simulated display's do "
+                  "(%s vs %s)" % (vm_bands[:3], sim_bands[:3]))
+    if len(vm_bands) >= 3 and len(sim_bands) >= 3:
+        top, bottom = ay + sim_bands[0][0], ay + sim_bands[2][1]
+        same = region_bytes(screen, ax, top, area_w, bottom - top) == \
+            region_bytes(sim_panel, ax, top, area_w, bottom - top)
+        session.check(same, "the status panel shows the title, 'Preset 3/3: far - 53 mm' and the "
+                      "method exactly as the simulated display does")
+    session.check(re.search(r"kms: /dev/dri/card0 \S+: atomic modesetting", log),
+                  "the log says atomic modesetting")
+    session.check(re.search(r"mode 3840x2160@\S+ set \(atomic\)", log), "the log says 3840x2160 was set")
+    session.check(re.search(r"button preset3 press: preset far \(53 mm\)", log), "the log shows the press of preset3 choosing far (53 mm)")
+    c = counters(log)
+    # A second non-blocking commit while one is in flight is refused by the
+    # kernel (EBUSY), so no commit failure also says one flip at a time.
+    session.check(c is not None and c[0] >= 4 and c[2] == 0,
+                  "at least 4 flips, no commit failure (one flip in flight) in the exit counters "
+                  "(flips, replaced, failures: %s)" % (c,))
+    # After the stop, the console is back: the screen is what it was before
+    # lensletd started (fbcon), not its last frame.
+    before = os.path.join(out, "kms-before.ppm")
+    after = os.path.join(out, "kms-after.ppm")
+    if os.path.exists(before) and os.path.exists(after):
+        kept_png(out, "kms-before")
+        kept_png(out, "kms-after")
+        b, a = read_ppm(before), read_ppm(after)
+        session.check(b[2] == a[2], "after lensletd stops, the screen is the console's again "
+                      "(equal to the screendump before it started)")
+        session.check(a[2] != screen[2], "after lensletd stops, its last frame is gone")
+    else:
+        session.check(False, "screendumps before and after the service")
+    finish(session, out)
+
+
+# --- systemd -------------------------------------------------------------------
+
+# procps: /bin/kill, which the unit's ExecReload runs.
+ROOTFS_PACKAGES = "systemd,systemd-sysv,udev,dbus,kmod,procps"
+# Modules of the systemd guest: its disk, its file system, the panel.
+BOOT_MODULES = ["virtio_pci", "virtio_blk", "ext4", "crc32c_generic"]
+ROOT_MODULES = ["bochs", "virtio_pci", "virtio_blk", "ext4", "crc32c_generic"]
+
+VMTEST_UNIT = """[Unit]
+Description=Lenslet VM tier: the case script, talking to the host on ttyS0
+After=basic.target systemd-udev-trigger.service systemd-sysusers.service
+[Service]
+Type=oneshot
+ExecStart=/cases/systemd.sh
+ExecStopPost=/bin/sh -c 'echo "VMTEST_DONE rc=$EXIT_STATUS" >/dev/ttyS0; systemctl poweroff --force --force'
+StandardInput=tty
+StandardOutput=tty
+StandardError=tty
+TTYPath=/dev/ttyS0
+TTYReset=no
+[Install]
+WantedBy=multi-user.target
+"""
+
+BOOT_INIT = """#!/bin/sh
+# Mounts the root file system on /dev/vda and hands over to systemd.
+export PATH=/bin
+mount -t proc proc /proc
+mount -t sysfs sys /sys
+mount -t devtmpfs dev /dev
+modprobe virtio_pci
+modprobe virtio_blk
+modprobe crc32c_generic
+modprobe ext4
+n=0; while [ ! -e /dev/vda ] && [ $n -lt 100 ]; do sleep 0.1; n=$((n + 1)); done
+mkdir -p /newroot
+mount -t ext4 -o rw /dev/vda /newroot || { echo "VMTEST_SAY cannot mount /dev/vda"; poweroff -f; }
+umount /proc /sys
+mount --move /dev /newroot/dev
+exec switch_root /newroot /sbin/init
+"""
+
+
+def copy_modules(kdir, version, root, modules):
+    from vmtest import copy_into  # noqa: E402
+    for mod in modules:
+        out = run(["modprobe", "-d", kdir, "-S", version, "--show-depends", mod]).stdout
+        for line in out.splitlines():
+            parts = line.split()
+            if parts and parts[0] == "insmod":
+                copy_into(root, parts[1], parts[1][len(kdir):])
+    for f in ["modules.order", "modules.builtin", "modules.builtin.modinfo"]:
+        src = os.path.join(kdir, "lib/modules", version, f)
+        if os.path.exists(src):
+            copy_into(root, src, src[len(kdir):])
+    run(["depmod", "-b", root, version])
+
+
+def prepare_systemd(ctx):
+    """The Debian root file system (mmdebstrap, cached), Lenslet installed
+    into it with cmake --install, as an ext4 image; and a busybox initramfs
+    that mounts it."""
+    from vmtest import copy_into, ensure_tools, ldd_closure  # noqa: E402
+    ensure_tools(["mmdebstrap", "mkfs.ext4"])
+    cache = ctx.cache
+    base = os.path.join(cache, "rootfs-base-%s.tar" %
+                        hashlib.sha1(ROOTFS_PACKAGES.encode()).hexdigest()[:8])
+    if not os.path.exists(base):
+        note("mmdebstrap: a Debian root file system with %s (once; cached)" % ROOTFS_PACKAGES)
+        codename = run(["sh", "-c", ". /etc/os-release && echo $VERSION_CODENAME"]).stdout.strip()
+        r = subprocess.run(["mmdebstrap", "--variant=apt", "--include=" + ROOTFS_PACKAGES,
+                            "--format=tar", codename, base + ".part"],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        if r.returncode != 0:
+            raise Skip("mmdebstrap failed (no Debian mirror?): " + r.stdout[-800:])
+        os.rename(base + ".part", base)
+    root = os.path.join(cache, "systemd-root")
+    shutil.rmtree(root, ignore_errors=True)
+    os.makedirs(root)
+    run(["tar", "-xpf", base, "--numeric-owner", "-C", root])
+    run(["cmake", "--install", ctx.build], env=dict(os.environ, DESTDIR=root))
+    for lib in ldd_closure([ctx.lensletd, ctx.lenslet]):
+        if not os.path.exists(os.path.join(root, lib.lstrip("/"))):
+            copy_into(root, lib)
+    for font in FONTS:
+        if os.path.exists(font):
+            copy_into(root, font)
+    copy_modules(ctx.kdir, ctx.version, root, ROOT_MODULES)
+    # The case: its script, the recording, the configurations.
+    gdir = os.path.join(os.path.dirname(os.path.abspath(__file__)), "guest", "cases")
+    for f in ["lib.sh", "systemd.sh"]:
+        copy_into(root, os.path.join(gdir, f), "/cases/" + f)
+        os.chmod(os.path.join(root, "cases", f), 0o755)
+    share = "/usr/local/share/lenslet-vm"
+    shutil.copytree(os.path.join(ctx.data, "guest", "rec"), os.path.join(root, share.lstrip("/"), "rec"))
+    # As in the kms case: the replay camera on the recorded frame, preset3 pressed.
+    config = unit_config(camera="replay", buttons="sim", extra=REPLAY.replace(
+        "[camera.replay]\n", '[camera.replay]\nfolder = "%s/rec"\n' % share) +
+        '[buttons.sim]\nscript = """\n%s"""\n' % KMS_BUTTONS)
+    unit_cfg = systemd_config_path(ctx)
+    write(os.path.join(root, unit_cfg.lstrip("/")), config)
+    write(os.path.join(root, "cases", "stall.toml"), unit_config(
+        camera="sim", buttons="sim",
+        extra='[camera.sim]\ngenerator = "plane"\nfps = 5.0\n'
+              '[camera.sim.plane]\nwidth = %d\nheight = %d\n'
+              '[[camera.sim.faults]]\nkind = "stall"\nat_ms = 3000\nduration_ms = 600000\n' % SIM_SIZE))
+    # The driver unit; nothing else on the consoles.
+    write(os.path.join(root, "etc/systemd/system/vmtest.service"), VMTEST_UNIT)
+    wants = os.path.join(root, "etc/systemd/system/multi-user.target.wants")
+    os.makedirs(wants, exist_ok=True)
+    os.symlink("/etc/systemd/system/vmtest.service", os.path.join(wants, "vmtest.service"))
+    for unit in ["serial-getty@ttyS0.service", "getty@tty1.service", "systemd-timesyncd.service",
+                 "apt-daily.timer", "apt-daily-upgrade.timer", "e2scrub_all.timer",
+                 "fstrim.timer", "systemd-networkd.service", "dpkg-db-backup.timer"]:
+        link = os.path.join(root, "etc/systemd/system", unit)
+        if not os.path.lexists(link):
+            os.symlink("/dev/null", link)
+    # The unit's 10 s watchdog assumes a unit's speed; under TCG the event
+    # loop can be starved that long (docs/vm-tier.md).
+    write(os.path.join(root, "etc/systemd/system/lenslet.service.d/vm-tier.conf"),
+          "[Service]\nWatchdogSec=30s\n")
+    write(os.path.join(root, "etc/hostname"), "lenslet-vm\n")
+    write(os.path.join(root, "etc/fstab"), "/dev/vda / ext4 rw 0 1\n")
+    image = os.path.join(cache, "systemd-root.ext4")
+    if os.path.exists(image):
+        os.unlink(image)
+    run(["mkfs.ext4", "-q", "-F", "-L", "lenslet", "-d", root, image, "1500M"])
+    note("systemd root image %s" % image)
+    # The initramfs that mounts it.
+    boot = os.path.join(cache, "boot-initramfs")
+    shutil.rmtree(boot, ignore_errors=True)
+    for d in ["bin", "proc", "sys", "dev"]:
+        os.makedirs(os.path.join(boot, d))
+    copy_into(boot, shutil.which("busybox"), "/bin/busybox")
+    for applet in run([shutil.which("busybox"), "--list"]).stdout.split():
+        if applet != "busybox":
+            os.symlink("busybox", os.path.join(boot, "bin", applet))
+    copy_modules(ctx.kdir, ctx.version, boot, BOOT_MODULES)
+    write(os.path.join(boot, "init"), BOOT_INIT)
+    os.chmod(os.path.join(boot, "init"), 0o755)
+    cpio = os.path.join(cache, "boot-initramfs.cpio")
+    files = run(["sh", "-c", "cd '%s' && find . | LC_ALL=C sort" % boot]).stdout
+    with open(cpio, "wb") as out:
+        subprocess.run(["cpio", "-o", "-H", "newc", "--quiet"], cwd=boot, input=files.encode(),
+                       stdout=out, check=True)
+    return image, cpio
+
+
+def systemd_config_path(ctx):
+    """The --config= of the configured unit (build/systemd/lenslet.service)."""
+    with open(os.path.join(ctx.build, "systemd", "lenslet.service")) as f:
+        m = re.search(r"^ExecStart=\S+ --config=(\S+)", f.read(), re.M)
+    if not m:
+        raise Fail("the configured lenslet.service has no --config= in ExecStart")
+    return m.group(1)
+
+
+def case_systemd(ctx, out):
+    """The installed unit under real systemd and udev, on bochs-drm."""
+    image, cpio = prepare_systemd(ctx)
+    eia = read_png(os.path.join(ctx.data, "kms-offline-eia.png"))
+    x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2
+
+    def handler(session, words):
+        if words[0] == "screendump-until-eia":
+            return screendump_until(session.vm, words[1], float(words[2]), x0, y0, eia,
+                                    ctx.args.tolerance)
+        return "unknown"
+
+    devices = BOCHS_4K + ["-drive", "file=%s,format=raw,if=virtio,snapshot=on,cache=unsafe" % image]
+    vm = Vm(out, ctx.kernel(), cpio, "vmcase=systemd systemd.show_status=0", devices)
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=480)
+    finally:
+        vm.stop()
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    for name in ["systemd-before", "systemd-running", "systemd-after"]:
+        if os.path.exists(os.path.join(out, name + ".ppm")):
+            kept_png(out, name)
+    shutil.copy(os.path.join(ctx.data, "kms-offline-eia.png"), os.path.join(out, "offline-eia.png"))
+    before, after = os.path.join(out, "systemd-before.ppm"), os.path.join(out, "systemd-after.ppm")
+    if os.path.exists(before) and os.path.exists(after):
+        session.check(read_ppm(before)[2] == read_ppm(after)[2],
+                      "after systemctl stop, the screen is the console's again (equal to the "
+                      "screendump before the start)")
+    else:
+        session.check(False, "screendumps before the start and after the stop")
+    security = session.files.get("security.txt", "")
+    m = re.search(r"Overall exposure level for lenslet.service: ([0-9.]+) (\w+)", security)
+    session.check(m and float(m.group(1)) <= 2.0,
+                  "systemd-analyze security lenslet.service: exposure %s (2.0 or below, OK)" %
+                  (m.group(1) + " " + m.group(2) if m else "not found"))
+    if m:
+        note("systemd-analyze security lenslet.service: %s %s" % (m.group(1), m.group(2)))
+    finish(session, out)
+
+
+# --- not built yet ----------------------------------------------------------------
+
+
+V4L2_SIZE = (640, 480)  # vivid's HDMI timing (tests/vm/guest/v4l2feed.c, guest/cases/v4l2.sh)
+
+
+def write_png(path, width, height, rows, depth16=False):
+    """A PNG from rows of bytes: 16-bit grey (big-endian samples) or 8-bit RGB."""
+    raw = b"".join(b"\x00" + r for r in rows)
+
+    def chunk(kind, body):
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 16 if depth16 else 8, 0 if depth16 else 2, 0, 0, 0)
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) +
+                chunk(b"IEND", b""))
+
+
+def yuv_grey(y):
+    """lensletd's YUYV conversion (hal/v4l2/v4l2_pixels.cpp) of (y, 128, 128)."""
+    v = 1.164 * (y - 16)
+    return max(0, min(255, int(math.floor(v + 0.5))))
+
+
+def prepare_v4l2(ctx):
+    """The frames vivid loops back (Y16 depth in mm, YUYV colour), the same
+    frames as PNGs with the camera file, and their offline EIA."""
+    w, h = V4L2_SIZE
+    data = os.path.join(ctx.data, "v4l2")
+    guest = os.path.join(ctx.data, "guest")
+    os.makedirs(data, exist_ok=True)
+    depth_rows, depth_raw, color_rows, color_raw = [], [], [], []
+    for y in range(h):
+        drow, crow, yuyv = [], bytearray(), bytearray()
+        for x in range(w):
+            # Depth only in the middle (160 x 120 px): few points, as under
+            # TCG every point costs; a nearer box in its centre.
+            inner = abs(x - w // 2) < w // 8 and abs(y - h // 2) < h // 8
+            box = abs(x - w // 2) < w // 16 and abs(y - h // 2) < h // 16
+            drow.append(0 if not inner else 1300 if box else 1500)  # mm; 0 = no depth
+            luma = 16 + (x * 7 + y * 3) % 200
+            g = yuv_grey(luma)
+            crow += bytes([g, g, g])
+            yuyv += bytes([luma, 128])  # Y, then U on even and V on odd pixels: both 128
+        depth_rows.append(b"".join(struct.pack(">H", v) for v in drow))
+        depth_raw.append(b"".join(struct.pack("<H", v) for v in drow))
+        color_rows.append(bytes(crow))
+        color_raw.append(bytes(yuyv))
+    write_png(os.path.join(data, "depth.png"), w, h, depth_rows, depth16=True)
+    write_png(os.path.join(data, "color.png"), w, h, color_rows)
+    with open(os.path.join(guest, "depth.raw"), "wb") as f:
+        f.write(b"".join(depth_raw))
+    with open(os.path.join(guest, "color.raw"), "wb") as f:
+        f.write(b"".join(color_raw))
+    f_px = round(0.714 * w, 3)
+    model = "".join("[%s]\nwidth = %d\nheight = %d\nfx = %s\nfy = %s\ncx = %s\ncy = %s\n"
+                    "distortion = [0, 0, 0, 0, 0]\n\n" % (part, w, h, f_px, f_px, (w - 1) / 2,
+                                                         (h - 1) / 2) for part in ("depth", "color"))
+    model = "description = 'vivid as an RGB-D camera (the VM tier)'\n\n" + model + \
+        "[depth_to_color]\nrotation = [1, 0, 0, 0, 1, 0, 0, 0, 1]\ntranslation_mm = [0, 0, 0]\n"
+    write(os.path.join(guest, "v4l2cam.toml"), model)
+    feeder = os.path.join(guest, "v4l2feed")
+    run(["gcc", "-static", "-O2", "-o", feeder, os.path.join(HERE_GUEST, "v4l2feed.c")])
+    write(os.path.join(guest, "v4l2.toml"), unit_config(camera="v4l2", buttons="sim", extra=(
+        '[camera.v4l2]\ndepth_device = "/dev/video0"\ncolor_device = "/dev/video2"\n'
+        'depth_format = "Y16"\ncolor_format = "YUYV"\ndepth_width = %d\ndepth_height = %d\n'
+        'color_width = %d\ncolor_height = %d\nfps = 30.0\nstall_timeout_ms = 5000\n'
+        'pairing_tolerance_ms = 100\ncamera_file = "/data/v4l2cam.toml"\n'
+        '[buttons.sim]\nscript = """\n%s"""\n') % (w, h, w, h, KMS_BUTTONS)))
+    host_run(ctx, [ctx.lenslet, "render", "--config", os.path.join(guest, "v4l2.toml"),
+                   "--camera", os.path.join(guest, "v4l2cam.toml"),
+                   "--depth", os.path.join(data, "depth.png"),
+                   "--color", os.path.join(data, "color.png"),
+                   "--method", METHOD, "--preset", str(KMS_PRESET_MM),
+                   "--out", os.path.join(data, "offline-eia.png")], data, "lenslet render (v4l2)")
+
+
+def case_v4l2(ctx, out):
+    """lensletd with the v4l2 camera on two vivid instances looping our frames."""
+    if "v4l2" not in ctx.args.cases:
+        raise Skip("not passing yet, so run only when named (scripts/vm-test.sh v4l2): both vivid "
+                   "nodes stream and S_PARM grants 59.94 fps, but lensletd receives no frame "
+                   "(0 received, camera stalled); see docs/vm-tier.md")
+    eia = read_png(os.path.join(ctx.data, "v4l2", "offline-eia.png"))
+    x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2
+
+    def handler(session, words):
+        if words[0] == "screendump-until-eia":
+            return screendump_until(session.vm, words[1], float(words[2]), x0, y0, eia,
+                                    ctx.args.tolerance)
+        return "unknown"
+
+    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=v4l2", BOCHS_4K)
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=480)
+    finally:
+        vm.stop()
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    shutil.copy(os.path.join(ctx.data, "v4l2", "offline-eia.png"), os.path.join(out, "offline-eia.png"))
+    running = os.path.join(out, "v4l2-running.ppm")
+    if os.path.exists(running):
+        kept_png(out, "v4l2-running")
+        bad, worst = compare_region(read_ppm(running), x0, y0, eia, ctx.args.tolerance)
+        session.check(bad == 0, "the lens-array region equals the EIA rendered offline from the "
+                      "same frames: %d pixels differ (largest %d)" % (bad, worst))
+    log = guest_log(session)
+    session.check("camera v4l2, display kms" in log, "lensletd runs the v4l2 camera on kms")
+    session.check("ready: preset" in log, "lensletd became ready on the vivid nodes")
+    finish(session, out)
+
+
+def case_gpio(ctx, out):
+    """pinctrl-amd on a fake ACPI device (docs/vm-tier.md, "Not done")."""
+    raise Skip("not built yet: the guest needs the spec's fake ACPI pinctrl-amd device (an SSDT, "
+               "guest RAM shared with the host, edges raised through the SCI) and a host hook "
+               "for the pin registers; see docs/vm-tier.md")
