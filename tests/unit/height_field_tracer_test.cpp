@@ -290,7 +290,7 @@ TEST_P(RealFramesTracers, HeightFieldGivesEmbreesHits) {
   expectSameHits(*frame, mapping, f.name);
 }
 
-INSTANTIATE_TEST_SUITE_P(SharedData, RealFramesTracers, ::testing::ValuesIn(kFrames),
+INSTANTIATE_TEST_SUITE_P(TestData, RealFramesTracers, ::testing::ValuesIn(kFrames),
                          [](const ::testing::TestParamInfo<RealFrame>& param_info) {
                            std::string n = param_info.param.name;
                            for (char& c : n) {
