@@ -34,6 +34,7 @@ struct BenchOptions {
   int frames = 30;
   std::string frame_dir;       // empty: the shipped rgbd/kinect2-overhead
   int full_panel_frames = -1;  // -1: frames / 3 (at least 1); 0: skip the full panel
+  bool embree_isas = false;    // also time Embree under every kernel family of this CPU
 };
 
 // A lens array over the whole 3840 x 2160 panel at 5 mm pitch (issue 12).
@@ -256,6 +257,40 @@ int runBench(const BenchOptions& o) {
   }
   const double f = median(frame_ms);
   fmt::print("frame_ms={:.2f} fps={:.1f}\n", f, 1000.0 / f);
+
+  if (o.embree_isas) {
+    // Embree's default (auto) and each family pinned, interleaved frame by
+    // frame, so that the ratios hold under any load.
+    std::vector<EmbreeIsa> isas = embreeIsasOfThisCpu();
+    isas.insert(isas.begin(), EmbreeIsa::Auto);
+    std::vector<std::unique_ptr<FrameRenderer>> renderers;
+    std::vector<std::map<std::string, std::vector<double>>> times(isas.size());
+    cv::Mat isa_eia;
+    for (EmbreeIsa isa : isas) {
+      RenderSpec spec = cfg.render;
+      spec.tracer = Tracer::Embree;
+      spec.embree_isa = isa;
+      renderers.push_back(
+          std::make_unique<FrameRenderer>(cfg.display, cfg.mapping, cfg.mesh, spec, pool));
+      renderers.back()->render(*frame, ModelMethod::Polygon, z_c, isa_eia);
+    }
+    for (int k = 0; k < std::max(3, o.frames / 3); ++k) {
+      for (size_t i = 0; i < isas.size(); ++i) {
+        const size_t n = (i + static_cast<size_t>(k)) % isas.size();
+        const FrameResult r = renderers[n]->render(*frame, ModelMethod::Polygon, z_c, isa_eia);
+        times[n]["ray_pass"].push_back(r.timings.trace_ms);
+        times[n]["frame"].push_back(r.timings.total_ms);
+      }
+    }
+    for (size_t n = 0; n < isas.size(); ++n) {
+      fmt::print(
+          "embree_isa={} ray_pass_ms={:.2f} frame_ms={:.2f} ratio_to_auto ray_pass={:.3f} "
+          "frame={:.3f}\n",
+          embreeIsaName(isas[n]), median(times[n]["ray_pass"]), median(times[n]["frame"]),
+          median(times[n]["ray_pass"]) / median(times[0]["ray_pass"]),
+          median(times[n]["frame"]) / median(times[0]["frame"]));
+    }
+  }
   return kExitOk;
 }
 
@@ -273,6 +308,8 @@ Runner addBenchCommand(CLI::App& app) {
                   "Folder holding the Kinect v2 frame (depth_0_mm.png, color_0.png); "
                   "default: the shipped rgbd/kinect2-overhead")
       ->check(CLI::ExistingDirectory);
+  sub->add_flag("--embree-isas", o->embree_isas,
+                "Also time Embree under every kernel family this CPU offers, as ratios to auto");
   sub->add_option("--full-panel-frames", o->full_panel_frames,
                   "Frames to time for the full-panel (138 x 78 lenses) EIA, per tracer; "
                   "0 skips it; default: a third of --frames")
