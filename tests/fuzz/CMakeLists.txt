@@ -7,8 +7,12 @@
 # them), which keeps the instrumented build to a few minutes on two cores.
 # A parser that gains a dependency adds its file here.
 set(LENSLET_FUZZ_PARSER_SOURCES
+  pipeline/core/result.cpp
+  pipeline/core/strict_toml.cpp
+  pipeline/core/text_file.cpp
   pipeline/core/toml_names.cpp
   pipeline/core/toml_text_guard.cpp
+  pipeline/render/embree_isa.cpp
   pipeline/camera/camera_file.cpp
   pipeline/camera/camera_model.cpp
   pipeline/camera/frame_io.cpp
