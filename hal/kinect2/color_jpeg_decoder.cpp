@@ -30,8 +30,9 @@ Result<cv::Mat> ColorJpegDecoder::decode(std::span<const uint8_t> jpeg) {
   // can declare 65535 x 65535 pixels.
   if (width != lenslet::kinect2::kColorWidth || height != lenslet::kinect2::kColorHeight) {
     return Error::device("colour JPEG is " + std::to_string(width) + "x" + std::to_string(height) +
-                 ", expected the Kinect v2's " + std::to_string(lenslet::kinect2::kColorWidth) +
-                 "x" + std::to_string(lenslet::kinect2::kColorHeight));
+                         ", expected the Kinect v2's " +
+                         std::to_string(lenslet::kinect2::kColorWidth) + "x" +
+                         std::to_string(lenslet::kinect2::kColorHeight));
   }
   cv::Mat image(height, width, CV_8UC3);
   if (tjDecompress2(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), image.data,

@@ -341,9 +341,10 @@ Status KmsDisplay::chooseCrtc() {
       }
     }
   }
-  return Error::device(where() + (possible ? ": no free CRTC (each one this connector can use drives "
-                                     "another connector)"
-                                   : ": no CRTC can drive this connector"));
+  return Error::device(where() + (possible
+                                      ? ": no free CRTC (each one this connector can use drives "
+                                        "another connector)"
+                                      : ": no CRTC can drive this connector"));
 }
 
 Status KmsDisplay::prepareAtomic() {

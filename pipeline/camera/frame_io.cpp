@@ -122,9 +122,9 @@ Result<cv::Mat> readImage(const std::filesystem::path& path, const char* what,
   if (const std::optional<cv::Size> size = jpegHeaderSize(bytes);
       size && expected != nullptr &&
       (size->width != expected->width || size->height != expected->height)) {
-    return Error::io(fmt::format("{} '{}' is {}x{}, but the camera file's colour camera is {}x{}", what,
-                             path.string(), size->width, size->height, expected->width,
-                             expected->height));
+    return Error::io(fmt::format("{} '{}' is {}x{}, but the camera file's colour camera is {}x{}",
+                                 what, path.string(), size->width, size->height, expected->width,
+                                 expected->height));
   }
   // PNGs through our own libpng reader, which keeps libpng's messages off
   // stderr; the other formats through OpenCV.

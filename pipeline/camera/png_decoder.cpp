@@ -152,8 +152,8 @@ Result<cv::Mat> decodePng(std::span<const uint8_t> bytes) {
   const uint64_t file_row_bytes =
       (width * static_cast<uint64_t>(header.file_channels * header.bit_depth) + 7) / 8;
   if (width * height > kMaxPixels) {
-    return Error::io(fmt::format("PNG of {}x{} pixels, more than the {} that images may have", width,
-                             height, kMaxPixels));
+    return Error::io(fmt::format("PNG of {}x{} pixels, more than the {} that images may have",
+                                 width, height, kMaxPixels));
   }
   if (height * file_row_bytes > kMaxInflateRatio * bytes.size()) {
     return Error::io(fmt::format(
@@ -164,7 +164,7 @@ Result<cv::Mat> decodePng(std::span<const uint8_t> bytes) {
   const int depth = png_get_bit_depth(read.png, read.info);
   if ((channels != 1 && channels != 3 && channels != 4) || (depth != 8 && depth != 16)) {
     return Error::io(fmt::format("PNG decodes to {} channel(s) of {} bits, not a layout we read",
-                             channels, depth));
+                                 channels, depth));
   }
   cv::Mat image(static_cast<int>(height), static_cast<int>(width),
                 CV_MAKETYPE(depth == 16 ? CV_16U : CV_8U, channels));

@@ -131,7 +131,8 @@ Status checkTomlText(std::string_view text, const std::string& source_name) {
   size_t line = 1;
   size_t column = 1;
   const auto refuse = [&](const std::string& what) {
-    return Error::configuration(fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, line, column, what));
+    return Error::configuration(
+        fmt::format("{}:{}:{}: TOML syntax error: {}", source_name, line, column, what));
   };
 
   size_t at = 0;

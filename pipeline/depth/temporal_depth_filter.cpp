@@ -67,7 +67,8 @@ cv::Mat TemporalDepthFilter::apply(const cv::Mat& depth_mm) {
       const float noise = gate * kinect2AxialNoiseMm(now);
       const float stride = now - before, last = before - pos[i];
       return std::abs(stride) <= noise ||
-             (stride * last > 0.0f && std::abs(stride - last) <= std::max(noise, 0.5f * std::abs(last)));
+             (stride * last > 0.0f &&
+              std::abs(stride - last) <= std::max(noise, 0.5f * std::abs(last)));
     };
     for (int x = 0; x < depth_mm.cols; ++x) {
       const float z = in[x];

@@ -234,8 +234,8 @@ Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_na
   }
   for (size_t f = 0; f < m; ++f) {
     if (static_cast<uint8_t>(*p) != 3) {
-      return Error::io(fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3", source_name, f,
-                               static_cast<int>(static_cast<uint8_t>(*p))));
+      return Error::io(fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3",
+                                   source_name, f, static_cast<int>(static_cast<uint8_t>(*p))));
     }
     ++p;
     for (int c = 0; c < 3; ++c, p += sizeof(int32_t)) {

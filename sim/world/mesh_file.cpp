@@ -88,7 +88,8 @@ Status validate(const MeshData& mesh, const std::string& source) {
   // A double beyond float's range becomes infinite as a float.
   for (size_t k = 0; k < mesh.uv.size(); ++k) {
     if (!std::isfinite(mesh.uv[k])) {
-      return Error::configuration(fmt::format("{}: vertex {} has a non-finite texture coordinate", source, k / 2));
+      return Error::configuration(
+          fmt::format("{}: vertex {} has a non-finite texture coordinate", source, k / 2));
     }
   }
   return Ok{};

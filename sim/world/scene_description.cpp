@@ -382,7 +382,8 @@ void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
         if (shape.file.empty()) {
           break;
         }
-        if (std::shared_ptr<const cv::Mat> raw = readImage(t, "height_image", shape.file, ImageUse::Heights)) {
+        if (std::shared_ptr<const cv::Mat> raw =
+                readImage(t, "height_image", shape.file, ImageUse::Heights)) {
           cv::Mat heights;
           raw->convertTo(heights, CV_32F, raw->depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0);
           shape.height_map = std::make_shared<const cv::Mat>(std::move(heights));
