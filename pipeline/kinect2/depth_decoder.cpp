@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "pipeline/core/cpu_features.h"
 #include "pipeline/kinect2/depth_model.h"
 
 // x86-64: the loops are compiled twice, for baseline x86-64 (SSE2) and for
@@ -305,12 +306,7 @@ bool decoderLoopsAvailable(DecoderLoops loops) {
   if (loops != DecoderLoops::Avx2) {
     return true;
   }
-#if LENSLET_DECODER_HAS_AVX2
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-         __builtin_cpu_supports("bmi2");
-#else
-  return false;
-#endif
+  return LENSLET_DECODER_HAS_AVX2 && cpuHasAvx2Fma();
 }
 
 [[gnu::always_inline]] inline void DepthDecoder::decodeLoops(std::span<const uint8_t> raw,

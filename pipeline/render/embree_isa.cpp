@@ -6,6 +6,8 @@
 #include <string>
 #include <utility>
 
+#include "pipeline/core/cpu_features.h"
+
 namespace lenslet {
 
 namespace {
@@ -50,8 +52,7 @@ bool cpuOffersEmbreeIsa(EmbreeIsa isa) {
     case EmbreeIsa::Avx:
       return __builtin_cpu_supports("avx") != 0;
     case EmbreeIsa::Avx2:
-      return __builtin_cpu_supports("avx2") != 0 && __builtin_cpu_supports("fma") != 0 &&
-             __builtin_cpu_supports("bmi2") != 0;
+      return cpuHasAvx2Fma();
     case EmbreeIsa::Avx512:
       return __builtin_cpu_supports("avx512f") != 0 && __builtin_cpu_supports("avx512cd") != 0 &&
              __builtin_cpu_supports("avx512dq") != 0 && __builtin_cpu_supports("avx512bw") != 0 &&

@@ -7,6 +7,7 @@
 # them), which keeps the instrumented build to a few minutes on two cores.
 # A parser that gains a dependency adds its file here.
 set(LENSLET_FUZZ_PARSER_SOURCES
+  pipeline/core/cpu_features.cpp
   pipeline/core/result.cpp
   pipeline/core/strict_toml.cpp
   pipeline/core/text_file.cpp
