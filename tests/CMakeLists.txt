@@ -19,11 +19,12 @@ gtest_discover_tests(lenslet_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 
 
 # The renderer, ray-scene and service tests again under every Embree kernel
 # family, pinned through LENSLET_EMBREE_ISA (skipped where the CPU lacks
-# one); RayScene.EveryIsaRendersTheSameEia compares their EIAs directly.
+# one); RayScene.EveryIsaRendersTheSameEia compares their EIAs directly. The
+# *Tracers suites render with Embree beside the height-field tracer.
 foreach(isa sse4.2 avx avx2 avx512)
   add_test(NAME embree_isa_${isa} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/under_embree_isa.sh
     ${isa} $<TARGET_FILE:lenslet_unit_tests>
-    --gtest_filter=RayScene.*:PolygonEia*:RealFrames*:SimWorldGroundTruth*:FirmwareService*:-*PresetButtonsMoveTheSharpestPlane*)
+    --gtest_filter=RayScene.*:PolygonEia*:*RealFrames*:SimWorldGroundTruth*:FirmwareService*:-*PresetButtonsMoveTheSharpestPlane*)
   set_tests_properties(embree_isa_${isa} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 endforeach()
 

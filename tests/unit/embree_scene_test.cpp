@@ -179,23 +179,42 @@ TEST(EmbreeIsa, NamesRoundTrip) {
   EXPECT_TRUE(cpuOffersEmbreeIsa(EmbreeIsa::Auto));
 }
 
-TEST(RayScene, RefittedFrameEqualsAFreshBuild) {
-  const auto tex = [](double x, double y) {
-    return cv::Vec3b(static_cast<uint8_t>(128 + 100 * std::sin(x / 20)),
-                     static_cast<uint8_t>(128 + 100 * std::cos(y / 25)), 90);
-  };
-  const Intrinsics cam = testing::kinectLikeDepth();
-  const RgbdFrame first = testing::planeFrame(1000.0, tex, cam, cam);
-  const RgbdFrame second = testing::heightFieldFrame(
+// A smooth texture and a wavy surface about 1 m away, mapped with a fixed
+// scale, rendered by Embree (the frame renderer's default is the
+// height-field tracer, which these tests are not about).
+cv::Vec3b wavyTexture(double x, double y) {
+  return cv::Vec3b(static_cast<uint8_t>(128 + 100 * std::sin(x / 20)),
+                   static_cast<uint8_t>(128 + 100 * std::cos(y / 25)), 90);
+}
+
+RgbdFrame wavySurface() {
+  return testing::heightFieldFrame(
       [](double x, double y) { return 950.0 + 60.0 * std::sin(x / 70.0) * std::cos(y / 50.0); },
-      tex, cam);
-  ThreadPool pool(2);
+      wavyTexture, testing::kinectLikeDepth());
+}
+
+MappingSpec fixedScaleMapping() {
   MappingSpec mapping;
   mapping.anchor = AnchorMode::Fixed;
   mapping.scale = ScaleMode::Fixed;
   mapping.fixed_scale = 0.15;
-  FrameRenderer refitting(DisplaySpec{}, mapping, MeshSpec{}, RenderSpec{}, pool);
-  FrameRenderer fresh(DisplaySpec{}, mapping, MeshSpec{}, RenderSpec{}, pool);
+  return mapping;
+}
+
+RenderSpec embreeSpec() {
+  RenderSpec spec;
+  spec.tracer = Tracer::Embree;
+  return spec;
+}
+
+TEST(RayScene, RefittedFrameEqualsAFreshBuild) {
+  const Intrinsics cam = testing::kinectLikeDepth();
+  const RgbdFrame first = testing::planeFrame(1000.0, wavyTexture, cam, cam);
+  const RgbdFrame second = wavySurface();
+  ThreadPool pool(2);
+  const MappingSpec mapping = fixedScaleMapping();
+  FrameRenderer refitting(DisplaySpec{}, mapping, MeshSpec{}, embreeSpec(), pool);
+  FrameRenderer fresh(DisplaySpec{}, mapping, MeshSpec{}, embreeSpec(), pool);
   cv::Mat a, b;
   refitting.render(first, ModelMethod::Polygon, 43.0, a);
   refitting.render(second, ModelMethod::PolygonEdge, 43.0, a);  // refits onto new depth and mask
@@ -214,21 +233,11 @@ TEST(RayScene, RefittedFrameEqualsAFreshBuild) {
 // grid is traced watertight (ROBUST), so the families may differ only where
 // a ray grazes a triangle edge, in a few pixels at most.
 TEST(RayScene, EveryIsaRendersTheSameEia) {
-  const auto tex = [](double x, double y) {
-    return cv::Vec3b(static_cast<uint8_t>(128 + 100 * std::sin(x / 20)),
-                     static_cast<uint8_t>(128 + 100 * std::cos(y / 25)), 90);
-  };
-  const Intrinsics cam = testing::kinectLikeDepth();
-  const RgbdFrame frame = testing::heightFieldFrame(
-      [](double x, double y) { return 950.0 + 60.0 * std::sin(x / 70.0) * std::cos(y / 50.0); },
-      tex, cam);
+  const RgbdFrame frame = wavySurface();
   ThreadPool pool(2);
-  MappingSpec mapping;
-  mapping.anchor = AnchorMode::Fixed;
-  mapping.scale = ScaleMode::Fixed;
-  mapping.fixed_scale = 0.15;
+  const MappingSpec mapping = fixedScaleMapping();
   for (Pickup pickup : {Pickup::Orthoscopic, Pickup::Direct}) {
-    RenderSpec spec;
+    RenderSpec spec = embreeSpec();
     spec.pickup = pickup;
     cv::Mat reference;
     FrameRenderer(DisplaySpec{}, mapping, MeshSpec{}, spec, pool)
