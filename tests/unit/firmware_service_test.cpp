@@ -336,6 +336,32 @@ TEST(FirmwareService, ReadyWaitsForTheCamera) {
   EXPECT_LT(extend.front(), ready[0]);
 }
 
+TEST(FirmwareService, APanelWithoutTheConfiguredModeIsAConfigurationError) {
+  // The simulated display offers 1024x768 (and others), not the panel's
+  // 1600x900: exit 78 before any frame, saying so in STATUS=, and stop
+  // cleanly (once this crashed on the way out, for want of a renderer).
+  const ServiceRun run = runService(std::string(kSmallPanel) + R"(
+[lens_array]
+count_x = 10
+count_y = 10
+[camera]
+backend = "sim"
+[display]
+backend = "sim"
+[display.sim]
+width = 1024
+height = 768
+[buttons]
+backend = "none"
+)",
+                                    1);
+  EXPECT_EQ(run.exit_code, kExitConfigError);
+  EXPECT_TRUE(run.frames.empty());
+  ASSERT_EQ(run.notifier->times("STATUS=display failed: no mode of 1600x900").size(), 1u);
+  EXPECT_EQ(run.notifier->times("STOPPING=1").size(), 1u);
+  EXPECT_TRUE(run.notifier->times("READY=1").empty());
+}
+
 TEST(FirmwareService, UnknownBackendTableIsAConfigurationError) {
   sim::registerSimBackends();
   auto config = parseUnitConfig("[camera]\nbackend = \"sim\"\n[camera.kinnect2]\nserial = \"x\"\n",
