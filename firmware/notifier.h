@@ -1,7 +1,7 @@
 #pragma once
 // Health reports to the service manager (sd_notify(3)): READY, RELOADING,
-// STOPPING, STATUS and WATCHDOG. The service decides when to send what (see
-// service.h); this only delivers. Tests substitute a recording notifier.
+// STOPPING, STATUS and WATCHDOG. The service's HealthMonitor decides when to
+// send what (see health_monitor.h); this only delivers. Tests substitute a recording notifier.
 
 #include <cstdint>
 #include <optional>

@@ -64,7 +64,7 @@ int Service::startUp() {
   }
   worker_ = std::make_unique<RenderWorker>(config_);
   startButtons();
-  if (!startCamera()) {
+  if (!cameraGoesOn(camera_supervisor_.start())) {
     return exit_code_;
   }
   status_timer_->arm(clock_.nowNs());
@@ -94,10 +94,10 @@ void Service::startButtons() {
   }
 }
 
-bool Service::startCamera() {
-  if (Status s = camera_supervisor_.start(); !s) {
-    logError("camera: {} ({} error)", s.error().message, errorKindName(s.error().kind));
-    exit_code_ = exitCodeFor(s.error().kind);
+bool Service::cameraGoesOn(const Status& started) {
+  if (!started) {
+    logError("camera: {} ({} error)", started.error().message, errorKindName(started.error().kind));
+    exit_code_ = exitCodeFor(started.error().kind);
     stop_requested_ = true;
     return false;
   }
@@ -211,13 +211,9 @@ void Service::onRetryTimer() {
   if (!camera_supervisor_.retryDue()) {
     return;
   }
-  if (Status s = camera_supervisor_.restart(); !s) {
-    logError("camera: {} ({} error)", s.error().message, errorKindName(s.error().kind));
-    exit_code_ = exitCodeFor(s.error().kind);
-    stop_requested_ = true;
-    return;
+  if (cameraGoesOn(camera_supervisor_.restart())) {
+    updateStatus();
   }
-  updateStatus();
 }
 
 // --- rendering and presenting -----------------------------------------------

@@ -93,9 +93,9 @@ class Service {
   void shutDown();
 
   void startButtons();
-  // Starts the camera through the supervisor; an error it does not retry
+  // After the supervisor (re)started the camera: an error it does not retry
   // stops the service with that error's exit code (false).
-  bool startCamera();
+  bool cameraGoesOn(const Status& started);
 
   void onCamera();
   void onRendered();

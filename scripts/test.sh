@@ -16,8 +16,8 @@ else
 fi
 build=${LENSLET_BUILD_DIR:-"$root/build"}
 cd "$build"
-# TSan: the threaded code (pool, renderers, the ray scene, every HAL backend
-# and the service's loop with its render worker). Debian's Embree
+# TSan: the threaded code (pool, renderers, the ray scene, every HAL backend,
+# the render worker and the service's loop with it). Debian's Embree
 # and TBB are not instrumented; tests/sanitizers/tsan.supp silences their
 # internals.
 if [ "$sanitize" = thread ]; then
@@ -26,7 +26,7 @@ if [ "$sanitize" = thread ]; then
   export TSAN_OPTIONS="suppressions=$root/tests/sanitizers/tsan.supp halt_on_error=1 ignore_noninstrumented_modules=1"
   # The service's CIIR focus test is left to the plain and ASan runs: it is
   # a sweep of the same loop, ten times slower under TSan.
-  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld|FirmwareService' \
+  ctest --output-on-failure -j2 -R 'ThreadPool|PointCloudEia|PolygonEia|RayScene|Hal|SimWorld|Firmware' \
     -E 'PresetButtonsMoveTheSharpestPlane|SimWorldFlicker'
 elif [ "$sanitize" = address ]; then
   # Everything but the evaluation, the per-ISA reruns and the flicker
