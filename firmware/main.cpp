@@ -3,6 +3,8 @@
 // unit starts it.
 
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <filesystem>
 #include <memory>
@@ -23,6 +25,7 @@
 #include "firmware/sim_overrides.h"
 #include "hal/clock.h"
 #include "hal/hardware_backends.h"
+#include "hal/log.h"
 #include "pipeline/render/embree_isa.h"
 #include "sim/hal/sim_backends.h"
 
@@ -192,6 +195,13 @@ int main(int argc, char** argv) {
   if (!args.sim && (args.scene || args.buttons)) {
     std::fprintf(stderr, "lensletd: --scene and --buttons need --sim\n");
     return kExitUsage;
+  }
+  // Per-category log thresholds, e.g. LENSLET_LOG_LEVELS=kms:debug (hal/log.h).
+  if (const char* levels = std::getenv("LENSLET_LOG_LEVELS"); levels != nullptr) {
+    if (lenslet::Status s = lenslet::hal::setLogThresholds(levels); !s) {
+      std::fprintf(stderr, "lensletd: LENSLET_LOG_LEVELS: %s\n", s.error().message.c_str());
+      return kExitConfigError;
+    }
   }
   try {
     return runService(args);

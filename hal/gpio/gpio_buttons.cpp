@@ -1,12 +1,16 @@
 #include "hal/gpio/gpio_buttons.h"
 
-#include <cstdio>
 #include <stdexcept>
 #include <utility>
 
 #include "hal/gpio/libgpiod_lines.h"
+#include "hal/log.h"
 
 namespace lenslet::hal::gpio {
+
+// Named "gpio" for thresholds; the journal lines keep their "gpio buttons:".
+LENSLET_LOG_DEFINE_CATEGORY(Gpio, "gpio", "gpio buttons")
+
 namespace {
 
 std::vector<std::string> namesOf(const GpioButtonsOptions& options) {
@@ -222,11 +226,7 @@ void GpioButtons::readRawEdges(std::vector<RawEdge>& out) {
 }
 
 void GpioButtons::warn(const std::string& message) const {
-  if (options_.warn) {
-    options_.warn(message);
-    return;
-  }
-  std::fprintf(stderr, "<4>gpio buttons: %s\n", message.c_str());  // <4>: warning, for the journal
+  logMessage(logGpio(), LogLevel::Warning, message);
 }
 
 int64_t GpioButtons::measureClockOffset() const {

@@ -72,9 +72,6 @@ struct GpioButtonsOptions {
   std::vector<GpioLed> leds;
   DebounceConfig debounce;
   std::string consumer = "lenslet";
-  // Where warnings go (bias refused, a line lost); empty: stderr, with the
-  // journal's warning prefix.
-  std::function<void(const std::string&)> warn;
 };
 
 // Parses [buttons.gpiod] (keys above). Errors name file:line:key.
@@ -118,6 +115,7 @@ class GpioButtons final : public ButtonInput {
   Status requestButton(size_t index);
   Status setLeds();
   void releaseAll();
+  // Through the category "gpio" (hal/log.h): bias refused, a line lost.
   void warn(const std::string& message) const;
   int64_t measureClockOffset() const;
 

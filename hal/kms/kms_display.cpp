@@ -13,10 +13,21 @@
 #include <opencv2/imgproc.hpp>
 #include <poll.h>
 
+#include "hal/log.h"
 #include "hal/settings_reader.h"
 
 namespace lenslet::hal::kms {
+
+LENSLET_LOG_DEFINE_CATEGORY(Kms, "kms")
+
 namespace {
+
+void kmsWarning(const std::string& message) {
+  logMessage(logKms(), LogLevel::Warning, message);
+}
+void kmsInfo(const std::string& message) {
+  logMessage(logKms(), LogLevel::Info, message);
+}
 
 constexpr size_t kBufferCount = 3;
 constexpr int kFlipWaitMs = 100;  // at unplug, modeset and shutdown: a few vblanks
@@ -155,13 +166,6 @@ Result<std::unique_ptr<KmsDisplay>> KmsDisplay::open(KmsOptions options, const D
   if (paths.empty()) {
     return Error::device("kms: no DRM card (/dev/dri/card*)");
   }
-  const auto logLine = [&options](const std::string& line) {
-    if (options.log) {
-      options.log(line);
-    } else {
-      std::fprintf(stderr, "%s\n", line.c_str());
-    }
-  };
   std::string tried;
   for (const std::string& path : paths) {
     // A card that does not do: an Error if it was named, else note it and try the next.
@@ -176,10 +180,10 @@ Result<std::unique_ptr<KmsDisplay>> KmsDisplay::open(KmsOptions options, const D
       for (uint32_t id : res->connectors) {
         Result<DrmConnectorInfo> c = (*device)->connector(id, true);
         if (!c) {
-          logLine("<4>kms: " + c.error().message + ", ignoring that connector");
+          kmsWarning(c.error().message + ", ignoring that connector");
           continue;
         }
-        logLine("<6>kms: " + path + ": " + c->name + " " + statusName(c->status) +
+        kmsInfo(path + ": " + c->name + " " + statusName(c->status) +
                 (c->status == ConnectorStatus::Connected ? ", modes: " + modeList(displayModes(*c))
                                                          : ""));
         connectors.push_back(std::move(*c));
@@ -228,7 +232,7 @@ Status KmsDisplay::setUp() {
   if (Result<DrmCrtcInfo> saved = device_->crtc(crtc_id_); saved) {
     saved_crtc_ = *saved;
   } else {
-    log("<4>kms: " + saved.error().message + "; the console will not be restored at exit");
+    kmsWarning(saved.error().message + "; the console will not be restored at exit");
   }
   std::string why_legacy;
   if (options_.force_legacy) {
@@ -241,9 +245,9 @@ Status KmsDisplay::setUp() {
     why_legacy = ready.error().message;
   }
   atomic_ = why_legacy.empty();
-  log("<6>kms: " + where() + ": " +
-      (atomic_ ? std::string("atomic modesetting")
-               : "legacy modesetting (atomic not used: " + why_legacy + ")"));
+  kmsInfo(where() + ": " +
+          (atomic_ ? std::string("atomic modesetting")
+                   : "legacy modesetting (atomic not used: " + why_legacy + ")"));
 
   const std::vector<DisplayMode> offered = modes();
   const DisplayMode* mode = nullptr;
@@ -260,14 +264,6 @@ Status KmsDisplay::setUp() {
                          "; offered: " + modeList(offered));
   }
   return setMode(*mode);
-}
-
-void KmsDisplay::log(const std::string& line) const {
-  if (options_.log) {
-    options_.log(line);
-  } else {
-    std::fprintf(stderr, "%s\n", line.c_str());
-  }
 }
 
 std::string KmsDisplay::where() const {
@@ -396,8 +392,8 @@ Status KmsDisplay::prepareAtomic() {
                      [this](const LeftoverPlane& p) { return p.id == plane_id_; }),
       leftover_planes_.end());
   for (const LeftoverPlane& p : leftover_planes_) {
-    log("<6>kms: " + where() + ": plane " + std::to_string(p.id) +
-        " was left on by a previous DRM master; switching it off");
+    kmsInfo(where() + ": plane " + std::to_string(p.id) +
+            " was left on by a previous DRM master; switching it off");
   }
   if (chosen_props) {
     const uint32_t id = plane_id_;
@@ -567,7 +563,7 @@ int64_t KmsDisplay::nowNs() const {
 int KmsDisplay::discardEventsDevice() {
   Result<std::vector<PageFlipEvent>> events = device_->readEvents();
   if (!events) {
-    log("<4>kms: " + events.error().message);
+    kmsWarning(events.error().message);
     return 0;
   }
   for (const PageFlipEvent& e : *events) {
@@ -581,8 +577,8 @@ bool KmsDisplay::flipTimedOutDevice() {
       nowNs() - in_flight_->committed_ns < int64_t{options_.flip_timeout_ms} * 1'000'000) {
     return false;
   }
-  log("<4>kms: " + where() + ": no flip event for frame " + std::to_string(in_flight_->sequence) +
-      " after " + std::to_string(options_.flip_timeout_ms) + " ms; giving it up");
+  kmsWarning(where() + ": no flip event for frame " + std::to_string(in_flight_->sequence) +
+             " after " + std::to_string(options_.flip_timeout_ms) + " ms; giving it up");
   giveUpFlip();
   return true;
 }
@@ -615,8 +611,8 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
     test.allow_modeset = true;
     if (Status tested = device_->atomicCommit(request, test, 0); !tested) {
       static_cast<void>(device_->destroyBlob(*blob));
-      log("<4>kms: " + where() + ": atomic test commit of " + mode.name + " refused (" +
-          tested.error().message + "); falling back to legacy modesetting");
+      kmsWarning(where() + ": atomic test commit of " + mode.name + " refused (" +
+                 tested.error().message + "); falling back to legacy modesetting");
       atomic_ = false;
     } else {
       AtomicFlags modeset;
@@ -641,8 +637,7 @@ Status KmsDisplay::setModeDevice(const DisplayMode& mode) {
   }
   link_lost_ = false;
   crtc_off_ = false;
-  log("<6>kms: " + where() + ": mode " + mode.name + " set (" + (atomic_ ? "atomic" : "legacy") +
-      ")");
+  kmsInfo(where() + ": mode " + mode.name + " set (" + (atomic_ ? "atomic" : "legacy") + ")");
   return Ok{};
 }
 
@@ -684,7 +679,7 @@ Status KmsDisplay::commitDevice(const cv::Mat& panel_bgr, uint64_t sequence) {
 std::optional<int64_t> KmsDisplay::takeCompletedFlipDevice() {
   Result<std::vector<PageFlipEvent>> events = device_->readEvents();
   if (!events) {
-    log("<4>kms: " + events.error().message);
+    kmsWarning(events.error().message);
     return std::nullopt;
   }
   std::optional<int64_t> done;
@@ -721,8 +716,7 @@ void KmsDisplay::switchCrtcOff() {
     status = device_->setCrtc(crtc_id_, 0, 0, 0, {}, std::nullopt);
   }
   if (!status) {
-    log("<4>kms: " + where() + ": cannot switch the CRTC off: " + status.error().message +
-        ", ignoring");
+    kmsWarning(where() + ": cannot switch the CRTC off: " + status.error().message + ", ignoring");
   }
 }
 
@@ -750,8 +744,8 @@ DisplayLink KmsDisplay::checkLink() {
   if (!now || now->status == ConnectorStatus::Disconnected) {
     if (!link_lost_) {
       link_lost_ = true;
-      log("<4>kms: " + where() + ": panel disconnected" +
-          (now ? std::string() : " (" + now.error().message + ")"));
+      kmsWarning(where() + ": panel disconnected" +
+                 (now ? std::string() : " (" + now.error().message + ")"));
     }
     if (!in_flight_ && !crtc_off_) {
       switchCrtcOff();
@@ -777,10 +771,10 @@ DisplayLink KmsDisplay::checkLink() {
   const bool same_mode = current && current->name == target->name;
   Status status = same_mode && !flipPending() ? setModeDevice(*target) : setMode(*target);
   if (!status) {
-    log("<4>kms: " + where() + ": panel back but " + status.error().message);
+    kmsWarning(where() + ": panel back but " + status.error().message);
     return DisplayLink::Disconnected;
   }
-  log("<6>kms: " + where() + ": panel back, mode " + target->name + " set again");
+  kmsInfo(where() + ": panel back, mode " + target->name + " set again");
   return DisplayLink::Restored;
 }
 
@@ -794,7 +788,7 @@ KmsDisplay::~KmsDisplay() {
                         ? device_->setCrtc(s.id, s.fb_id, s.x, s.y, saved_connectors_, s.mode)
                         : device_->setCrtc(s.id, 0, 0, 0, {}, std::nullopt);
     if (!status) {
-      log("<4>kms: " + where() + ": cannot restore the console's CRTC: " + status.error().message);
+      kmsWarning(where() + ": cannot restore the console's CRTC: " + status.error().message);
     }
   }
   freeBuffers();

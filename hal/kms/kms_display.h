@@ -36,8 +36,8 @@
 // Destruction: waits briefly for a flip in flight, restores the CRTC saved at
 // start (the console comes back), frees the buffers, drops master.
 //
-// Log lines go to stderr prefixed "<6>" (info) or "<4>" (warning), as
-// journald reads them.
+// Logs through the category "kms" (hal/log.h): connectors, modes and
+// planes at info, refusals it works around at warning.
 //
 // Settings ([display.kms]):
 //   card = "/dev/dri/card0"   # default: the first card with a connected connector
@@ -67,8 +67,6 @@ struct KmsOptions {
   std::string connector;  // empty: first connected
   std::string mode;       // empty: preferred; "WxH" or "WxH@R"
   bool force_legacy = false;
-  // Receives each log line (with its "<N>" prefix); default: stderr.
-  std::function<void(const std::string&)> log;
   // A flip whose event has not come after this long is given up (its event,
   // if it comes later, is dropped as stale). ms.
   int flip_timeout_ms = 1000;
@@ -137,7 +135,6 @@ class KmsDisplay final : public Display {
 
   KmsDisplay(KmsOptions options, std::unique_ptr<DrmDevice> device, DrmConnectorInfo connector);
 
-  void log(const std::string& line) const;
   std::string where() const;  // "<card> <connector>"
   Status setUp();
   Status ensureMaster();

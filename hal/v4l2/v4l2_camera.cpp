@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -12,6 +11,7 @@
 
 #include "hal/settings_reader.h"
 #include "hal/v4l2/linux_v4l2_device.h"
+#include "hal/v4l2/v4l2_log.h"
 #include "pipeline/camera/camera_file.h"
 
 namespace lenslet::hal::v4l2 {
@@ -145,11 +145,12 @@ Status V4l2Camera::drain(V4l2Stream& stream, bool depth, bool poll_error) {
         timestamp_ns = clock().nowNs();
         if (!clock_warned_[depth ? 0 : 1]) {
           clock_warned_[depth ? 0 : 1] = true;
-          std::fprintf(stderr,
-                       "<4>v4l2: %s node: buffer timestamps are %s, not CLOCK_MONOTONIC; frames "
-                       "are stamped when dequeued\n",
-                       depth ? "depth" : "colour",
-                       buffer.clock == TimestampClock::Copy ? "copied" : "of an unknown clock");
+          hal::log(
+              logV4l2(), LogLevel::Warning,
+              "{} node: buffer timestamps are {}, not CLOCK_MONOTONIC; frames are stamped when "
+              "dequeued",
+              depth ? "depth" : "colour",
+              buffer.clock == TimestampClock::Copy ? "copied" : "of an unknown clock");
         }
       }
       CapturedImage captured{std::move(image).value(), timestamp_ns, buffer.sequence};

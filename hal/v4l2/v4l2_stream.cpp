@@ -1,9 +1,10 @@
 #include "hal/v4l2/v4l2_stream.h"
 
 #include <cmath>
-#include <cstdio>
 #include <string>
 #include <utility>
+
+#include "hal/v4l2/v4l2_log.h"
 
 namespace lenslet::hal::v4l2 {
 
@@ -33,13 +34,13 @@ Status V4l2Stream::start() {
   format_ = *format;
   // Not errors: the node runs at its own pace, or at the rate it granted.
   if (!format_.fps) {
-    std::fprintf(stderr,
-                 "<4>v4l2: %s: the driver sets no frame rate (no VIDIOC_S_PARM); frames "
-                 "come at its own pace\n",
-                 device_.path().c_str());
+    hal::log(logV4l2(), LogLevel::Warning,
+             "{}: the driver sets no frame rate (no VIDIOC_S_PARM); frames come at its own pace",
+             device_.path());
   } else if (std::fabs(*format_.fps - request_.fps) > 0.01 * request_.fps) {
-    std::fprintf(stderr, "<4>v4l2: %s: asked for %.2f fps, the driver granted %.2f fps\n",
-                 device_.path().c_str(), request_.fps, *format_.fps);
+    hal::log(logV4l2(), LogLevel::Warning,
+             "{}: asked for {:.2f} fps, the driver granted {:.2f} fps", device_.path(),
+             request_.fps, *format_.fps);
   }
   Result<uint32_t> granted = device_.requestBuffers(kBufferCount);
   if (!granted) {

@@ -22,11 +22,13 @@
 #include "hal/gpio/libgpiod_lines.h"
 #include "hal/unique_fd.h"
 #include "tests/support/fake_gpio_lines.h"
+#include "tests/support/log_capture.h"
 
 namespace lenslet::hal::gpio {
 namespace {
 
 using lenslet::testing::FakeGpioLines;
+using lenslet::testing::LogCapture;
 
 constexpr int64_t kT0 = 10 * kNsPerSecond;
 // The fake kernel's clock runs this far ahead of the buttons' clock.
@@ -76,7 +78,6 @@ class HalGpioButtons : public ::testing::Test {
   GpioButtonsOptions options(std::vector<GpioButtonLine> buttons) {
     GpioButtonsOptions o;
     o.buttons = std::move(buttons);
-    o.warn = [this](const std::string& message) { warnings.push_back(message); };
     return o;
   }
 
@@ -113,7 +114,9 @@ class HalGpioButtons : public ::testing::Test {
 
   SimulatedClock clock{kT0};
   std::shared_ptr<FakeGpioLines> lines = std::make_shared<FakeGpioLines>(clock, kDeviceAhead);
-  std::vector<std::string> warnings;
+  // What the buttons warned of, through the category "gpio".
+  std::vector<std::string> warnings() const { return log.messages("gpio"); }
+  LogCapture log;
 };
 
 // Pressing an active-low button pulls the line low.
@@ -156,7 +159,7 @@ TEST_F(HalGpioButtons, RequestsBothEdgesWithActiveLowAndBias) {
   ASSERT_TRUE(buttons.start().ok());
   EXPECT_EQ(lines->inputConfig("gpiochip0", 17), (InputConfig{true, Bias::PullUp}));
   EXPECT_EQ(lines->inputConfig("gpiochip0", 18), (InputConfig{false, Bias::PullDown}));
-  EXPECT_TRUE(warnings.empty());
+  EXPECT_TRUE(warnings().empty());
   // The active-high button is pressed by driving its line high.
   EXPECT_EQ(
       run(buttons, {Drive{100'000, "gpiochip0", 18, true}, press(200'000, "gpiochip0", 17)}, 300),
@@ -229,8 +232,8 @@ TEST_F(HalGpioButtons, ABiasedButtonReadingPressedAtStartIsWarnedAbout) {
   lines->drive("gpiochip0", 17, false);  // pressed, or floating low: the same reading
   GpioButtons buttons(clock, lines, options({{"next", at("gpiochip0", 17), {}}}));
   ASSERT_TRUE(buttons.start().ok());
-  ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_EQ(warnings[0],
+  ASSERT_EQ(warnings().size(), 1u);
+  EXPECT_EQ(warnings()[0],
             "button 'next' on gpiochip0:17 reads pressed at start: held, stuck, or floating (a "
             "chip that cannot bias may accept the pull-up request without applying it; fit an "
             "external pull-up resistor if it reads pressed while released)");
@@ -269,8 +272,8 @@ TEST_F(HalGpioButtons, BiasRefusedFallsBackWithAWarningAndStillWorks) {
   EXPECT_EQ(lines->requestLog(), (std::vector<std::string>{"input gpiochip2:1 pull-up active-low",
                                                            "input gpiochip2:1 as-is active-low"}));
   EXPECT_EQ(lines->inputConfig("gpiochip2", 1), (InputConfig{true, Bias::AsIs}));
-  ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_EQ(warnings[0],
+  ASSERT_EQ(warnings().size(), 1u);
+  EXPECT_EQ(warnings()[0],
             "button 'next' on gpiochip2:1: the chip refuses bias pull-up; using the line without "
             "bias (fit an external pull-up resistor)");
   EXPECT_EQ(run(buttons, {press(100'000, "gpiochip2", 1), release(200'000, "gpiochip2", 1)}, 300),
@@ -303,8 +306,8 @@ TEST_F(HalGpioButtons, ALineThatFailsIsDroppedWithAWarning) {
   // drain() checks that the broken line's fd no longer keeps eventFd() readable.
   EXPECT_EQ(run(buttons, {press(100'000, "gpiochip0", 5), release(200'000, "gpiochip0", 5)}, 300),
             (std::vector<std::string>{"preset1 press @100", "preset1 release @200"}));
-  ASSERT_EQ(warnings.size(), 1u);
-  EXPECT_EQ(warnings[0],
+  ASSERT_EQ(warnings().size(), 1u);
+  EXPECT_EQ(warnings()[0],
             "button 'next': gpiochip0:17: No such device; no longer watching the line");
 }
 

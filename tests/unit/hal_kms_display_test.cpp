@@ -19,10 +19,12 @@
 #include "hal/kms/kms_display.h"
 #include "hal/unique_fd.h"
 #include "tests/support/fake_drm_device.h"
+#include "tests/support/log_capture.h"
 
 namespace lenslet::hal::kms {
 namespace {
 
+using lenslet::testing::LogCapture;
 using testing::AtomicCommitCall;
 using testing::FakeCardSpec;
 using testing::FakeConnector;
@@ -63,7 +65,6 @@ struct Rig {
   Rig() { cards.add(kCard, usualCard()); }
 
   Result<std::unique_ptr<KmsDisplay>> open(KmsOptions options = {}) {
-    options.log = [this](const std::string& line) { lines.push_back(line); };
     return KmsDisplay::open(std::move(options), cards.cards());
   }
   std::unique_ptr<KmsDisplay> openOk(KmsOptions options = {}) {
@@ -74,12 +75,13 @@ struct Rig {
   FakeDrmDevice& device() { return *cards.device(kCard); }
   FakeDrmRecord& record() { return *cards.record(kCard); }
   bool logged(std::string_view part) const {
+    const std::vector<std::string> lines = log.lines("kms");
     return std::any_of(lines.begin(), lines.end(),
                        [&](const std::string& l) { return contains(l, part); });
   }
 
   FakeDrmCards cards;
-  std::vector<std::string> lines;
+  LogCapture log;  // the lines of the category "kms"
 };
 
 uint64_t requestValue(const std::vector<AtomicProperty>& request, uint32_t object,
@@ -110,7 +112,8 @@ TEST(HalKmsSelection, FirstConnectedConnectorAndItsPreferredMode) {
   EXPECT_TRUE(modes[1].preferred);
   EXPECT_EQ(modes[2].name, "32x16@30");
   // Every connector and its modes are logged at info level, one line each.
-  EXPECT_TRUE(rig.logged("<6>kms: /dev/dri/card0: DP-1 disconnected")) << rig.lines.front();
+  EXPECT_TRUE(rig.logged("<6>kms: /dev/dri/card0: DP-1 disconnected"))
+      << rig.log.lines("kms").front();
   EXPECT_TRUE(rig.logged(
       "<6>kms: /dev/dri/card0: HDMI-A-1 connected, modes: 32x16@60, 50x20@60 (preferred), "
       "32x16@30"));
@@ -214,7 +217,7 @@ TEST(HalKmsSelection, AutoCardSkipsCardsWithNothingConnected) {
   cards.add("/dev/dri/card0", dark);
   cards.add("/dev/dri/card1", usualCard());
   KmsOptions options;
-  options.log = [](const std::string&) {};
+  const LogCapture quiet;
   Result<std::unique_ptr<KmsDisplay>> display = KmsDisplay::open(options, cards.cards());
   ASSERT_TRUE(display.ok()) << display.error().message;
   EXPECT_EQ((*display)->cardPath(), "/dev/dri/card1");

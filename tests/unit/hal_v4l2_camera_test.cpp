@@ -27,6 +27,7 @@
 #include "hal/v4l2/v4l2_negotiation.h"
 #include "hal/v4l2/v4l2_pixels.h"
 #include "tests/support/fake_v4l2_device.h"
+#include "tests/support/log_capture.h"
 
 namespace lenslet::hal::v4l2 {
 namespace {
@@ -399,6 +400,39 @@ TEST(HalV4l2Camera, CopiedTimestampsAreReplacedByTheDequeueTime) {
   ASSERT_TRUE(waitUntil(*rig.camera, seen, [&] { return !seen.frames.empty(); }));
   EXPECT_GE(seen.frames[0].timestamp_ns, before);
   EXPECT_LE(seen.frames[0].timestamp_ns, rig.clock.nowNs());
+}
+
+TEST(HalV4l2Camera, ItsWarningsGoToTheLoggerUnderV4l2) {
+  const lenslet::testing::LogCapture log;
+  Rig rig;
+  rig.depth->refuseFrameRate();
+  rig.color->grantFrameRate(15.0);
+  ASSERT_TRUE(rig.camera->start().ok());
+  EXPECT_EQ(log.lines("v4l2"),
+            (std::vector<std::string>{
+                "<4>v4l2: /dev/fake-depth: the driver sets no frame rate (no VIDIOC_S_PARM); "
+                "frames come at its own pace",
+                "<4>v4l2: /dev/fake-color: asked for 30.00 fps, the driver granted 15.00 fps"}));
+  Seen seen;
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(rig.depth->pushFrame(depthBytes(*rig.depth->currentFormat(), 1000), 5, false,
+                                     TimestampClock::Copy));
+    ASSERT_TRUE(rig.color->pushFrame(yuyvBytes(*rig.color->currentFormat(), 82, 90, 240), 5, false,
+                                     TimestampClock::Copy));
+    ASSERT_TRUE(
+        waitUntil(*rig.camera, seen, [&] { return seen.frames.size() > static_cast<size_t>(k); }));
+  }
+  rig.camera->stop();
+  // Once per node, not once per frame (in the order the nodes' buffers came).
+  std::vector<std::string> messages = log.messages("v4l2");
+  ASSERT_EQ(messages.size(), 4u);
+  std::sort(messages.begin() + 2, messages.end());
+  EXPECT_EQ(messages[2].rfind("colour node: buffer timestamps are copied, not CLOCK_MONOTONIC", 0),
+            0u)
+      << messages[2];
+  EXPECT_EQ(messages[3].rfind("depth node: buffer timestamps are copied, not CLOCK_MONOTONIC", 0),
+            0u)
+      << messages[3];
 }
 
 TEST(HalV4l2Camera, UnpairedDepthIsDroppedAndCounted) {
