@@ -8,7 +8,7 @@ list(REMOVE_ITEM LENSLET_FIRMWARE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(lenslet_firmware STATIC ${LENSLET_FIRMWARE_SOURCES})
 target_include_directories(lenslet_firmware PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lenslet_firmware PUBLIC lenslet_config lenslet_hal lenslet_pipeline fmt::fmt
-  PRIVATE PkgConfig::LIBSYSTEMD PkgConfig::FREETYPE opencv_imgcodecs lenslet_warnings lenslet_options)
+  PRIVATE PkgConfig::LIBSYSTEMD PkgConfig::FREETYPE lenslet_warnings lenslet_options)
 
 add_executable(lensletd main.cpp)
 target_link_libraries(lensletd PRIVATE lenslet_firmware lenslet_hal_hardware lenslet_sim_hal

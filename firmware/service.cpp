@@ -7,10 +7,10 @@
 #include <utility>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
 #include <poll.h>
 
 #include "firmware/log.h"
+#include "pipeline/camera/frame_io.h"
 #include "pipeline/optics/display_geometry.h"
 
 namespace lenslet::firmware {
@@ -489,13 +489,12 @@ void Service::dumpFrame(const PresentedFrame& frame) {
   const std::string number = fmt::format("{:06d}", frame.number);
   const auto panel_path = options_.dump_dir / ("panel-" + number + ".png");
   const auto eia_path = options_.dump_dir / ("eia-" + number + ".png");
-  try {
-    if (!cv::imwrite(panel_path.string(), *frame.panel) ||
-        !cv::imwrite(eia_path.string(), (*frame.panel)(frame.eia_rect))) {
-      logError("dump: cannot write {}", panel_path.string());
-    }
-  } catch (const cv::Exception& e) {
-    logError("dump: cannot write {}: {}", panel_path.string(), e.what());
+  Status written = writeImage(panel_path, *frame.panel);
+  if (written) {
+    written = writeImage(eia_path, (*frame.panel)(frame.eia_rect));
+  }
+  if (!written) {
+    logError("dump: {}", written.error().message);
   }
 }
 

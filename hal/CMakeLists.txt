@@ -12,7 +12,6 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDRM REQUIRED IMPORTED_TARGET libdrm)
 pkg_check_modules(LIBGPIOD REQUIRED IMPORTED_TARGET libgpiod)
 pkg_check_modules(LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
-pkg_check_modules(LIBTURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LIBFREENECT REQUIRED IMPORTED_TARGET libfreenect)
 
 add_library(lenslet_hal_backends INTERFACE)
@@ -33,10 +32,10 @@ endfunction()
 
 lenslet_hal_backend(kms PkgConfig::LIBDRM)
 lenslet_hal_backend(gpio PkgConfig::LIBGPIOD)
-lenslet_hal_backend(kinect2 PkgConfig::LIBUSB PkgConfig::LIBTURBOJPEG opencv_imgcodecs)
+lenslet_hal_backend(kinect2 PkgConfig::LIBUSB PkgConfig::LIBTURBOJPEG)
 lenslet_hal_backend(kinect1 PkgConfig::LIBFREENECT)
-lenslet_hal_backend(v4l2 opencv_imgcodecs)
-lenslet_hal_backend(replay opencv_imgcodecs)
+lenslet_hal_backend(v4l2)
+lenslet_hal_backend(replay)
 
 # registerHardwareBackends(): every family above, for the programs.
 add_library(lenslet_hal_hardware STATIC ${CMAKE_CURRENT_SOURCE_DIR}/hardware_backends.cpp)

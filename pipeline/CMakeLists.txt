@@ -2,9 +2,13 @@
 file(GLOB_RECURSE LENSLET_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(lenslet_pipeline STATIC ${LENSLET_PIPELINE_SOURCES})
 target_include_directories(lenslet_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+# Images are read and written through libpng and libjpeg-turbo
+# (camera/png_*, camera/jpeg_codec), not OpenCV's imgcodecs, whose GDAL,
+# x265, ICU and the rest would be most of lensletd's runtime closure
+# (docs/runtime-closure.md). The tests alone link imgcodecs, to compare.
 target_link_libraries(lenslet_pipeline
-  PUBLIC opencv_core opencv_imgproc opencv_imgcodecs tomlplusplus::tomlplusplus fmt::fmt Threads::Threads
-  PRIVATE embree PNG::PNG lenslet_warnings lenslet_options)
+  PUBLIC opencv_core opencv_imgproc tomlplusplus::tomlplusplus fmt::fmt Threads::Threads
+  PRIVATE embree PNG::PNG PkgConfig::LIBTURBOJPEG lenslet_warnings lenslet_options)
 target_link_libraries(lenslet_pipeline INTERFACE lenslet_options)
 
 # The Kinect v2 depth decoder's per-pixel loops vectorise only when sqrt

@@ -6,7 +6,7 @@ file(GLOB LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
 target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
   lenslet_hal lenslet_hal_backends lenslet_firmware lenslet_sim_world lenslet_sim_hal
-  GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
+  GTest::gtest GTest::gtest_main opencv_imgcodecs lenslet_warnings lenslet_options)
 if(TARGET lenslet_sim_kinect2_usb)
   target_link_libraries(lenslet_unit_tests PRIVATE lenslet_sim_kinect2_usb)
 endif()
@@ -42,6 +42,12 @@ set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
 add_test(NAME lensletd_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lensletd_test.sh
   $<TARGET_FILE:lensletd> ${PROJECT_SOURCE_DIR} $<TARGET_FILE:lenslet>)
 set_tests_properties(lensletd_cli PROPERTIES TIMEOUT 300)
+
+# lensletd's runtime closure stays small and free of imgcodecs
+# (docs/runtime-closure.md has the figures).
+add_test(NAME lensletd_runtime_closure COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/runtime_closure_test.sh
+  $<TARGET_FILE:lensletd> 44)
+set_tests_properties(lensletd_runtime_closure PROPERTIES TIMEOUT 60)
 
 # The staged install (DESTDIR) finds its shipped files under its own prefix.
 add_test(NAME install_staged COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/install_test.sh

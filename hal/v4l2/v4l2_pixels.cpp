@@ -4,9 +4,10 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include <opencv2/imgcodecs.hpp>
+#include "pipeline/camera/jpeg_codec.h"
 
 namespace lenslet::hal::v4l2 {
 namespace {
@@ -70,12 +71,13 @@ Result<cv::Mat> colorToBgr(const uint8_t* data, size_t bytesused, const PixForma
   const int w = static_cast<int>(format.width);
   const int h = static_cast<int>(format.height);
   if (format.pixelformat == kPixMjpeg) {
-    // imdecode does not copy: the buffer is read in place.
-    const cv::Mat encoded(1, static_cast<int>(bytesused), CV_8UC1, const_cast<uint8_t*>(data));
-    cv::Mat bgr = cv::imdecode(encoded, cv::IMREAD_COLOR);
-    if (bgr.empty()) {
-      return Error::device("MJPG frame of " + std::to_string(bytesused) + " bytes does not decode");
+    // Read in place, without a copy.
+    Result<cv::Mat> decoded = decodeJpeg({data, bytesused}, JpegPixels::Bgr);
+    if (!decoded) {
+      return Error::device("MJPG frame of " + std::to_string(bytesused) +
+                           " bytes does not decode: " + decoded.error().message);
     }
+    cv::Mat bgr = std::move(decoded).value();
     if (bgr.cols != w || bgr.rows != h) {
       return Error::device("MJPG frame decodes to " + std::to_string(bgr.cols) + "x" +
                            std::to_string(bgr.rows) + ", the format is " + std::to_string(w) + "x" +

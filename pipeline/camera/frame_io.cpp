@@ -1,5 +1,7 @@
 #include "pipeline/camera/frame_io.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -12,9 +14,9 @@
 
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/camera/jpeg_codec.h"
 #include "pipeline/camera/png_decoder.h"
 
 namespace lenslet {
@@ -99,7 +101,7 @@ namespace {
 
 // readImageFile; for a JPEG whose size is known (a colour image), the size in
 // its header is checked first, as a few bytes can declare 65500 x 65500
-// pixels and OpenCV allocates them before it decodes.
+// pixels.
 Result<cv::Mat> readImage(const std::filesystem::path& path, const char* what,
                           const Intrinsics* expected) {
   std::error_code ec;
@@ -126,25 +128,17 @@ Result<cv::Mat> readImage(const std::filesystem::path& path, const char* what,
                                  what, path.string(), size->width, size->height, expected->width,
                                  expected->height));
   }
-  // PNGs through our own libpng reader, which keeps libpng's messages off
-  // stderr; the other formats through OpenCV.
+  // PNG through libpng and JPEG through libjpeg-turbo, each with its
+  // messages kept off stderr; OpenCV's imgcodecs is not linked.
+  Result<cv::Mat> image = Error::io("not a PNG or JPEG (their signatures are missing)");
   if (isPng(bytes)) {
-    Result<cv::Mat> png = decodePng(bytes);
-    if (!png) {
-      return Error::io(
-          fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), png.error().message));
-    }
-    return png;
+    image = decodePng(bytes);
+  } else if (isJpeg(bytes)) {
+    image = decodeJpeg(bytes, JpegPixels::AsStored);
   }
-  cv::Mat image;
-  try {
-    image = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    return Error::io(fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), e.what()));
-  }
-  if (image.empty()) {
-    return Error::io(fmt::format("{} '{}' is unreadable or not an image OpenCV can decode", what,
-                                 path.string()));
+  if (!image) {
+    return Error::io(
+        fmt::format("{} '{}' cannot be decoded: {}", what, path.string(), image.error().message));
   }
   return image;
 }
@@ -249,7 +243,8 @@ Result<RgbdFrame> loadRgbdFrame(const CameraModel& camera, const std::filesystem
   return frame;
 }
 
-Status writeImage(const std::filesystem::path& path, const cv::Mat& image) {
+Status writeImage(const std::filesystem::path& path, const cv::Mat& image,
+                  int png_compression_level) {
   if (image.empty()) {
     return Error::io(fmt::format("cannot write image '{}': the image is empty", path.string()));
   }
@@ -259,20 +254,23 @@ Status writeImage(const std::filesystem::path& path, const cv::Mat& image) {
     return Error::io(fmt::format("cannot write image '{}': folder '{}' does not exist",
                                  path.string(), folder.string()));
   }
-  // Encode in memory so that a missing extension can mean PNG, and so that
+  // Encoded in memory so that a missing extension can mean PNG, and so that
   // write failures are ours to report with the path.
-  const std::string extension = path.has_extension() ? path.extension().string() : ".png";
-  std::vector<uchar> bytes;
-  try {
-    if (!cv::imencode(extension, image, bytes)) {
-      return Error::io(fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}",
-                                   path.string(), describeType(image.type()), extension));
-    }
-  } catch (const cv::Exception& e) {
-    return Error::io(
-        fmt::format("cannot write image '{}': OpenCV cannot encode a {} image as {}: {}",
-                    path.string(), describeType(image.type()), extension, e.what()));
+  std::string extension = path.has_extension() ? path.extension().string() : ".png";
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  Result<std::vector<uint8_t>> encoded = Error::io(
+      fmt::format("only PNG (.png) and JPEG (.jpg, .jpeg) are written, not {}", extension));
+  if (extension == ".png") {
+    encoded = encodePng(image, png_compression_level);
+  } else if (extension == ".jpg" || extension == ".jpeg") {
+    encoded = encodeJpeg(image);
   }
+  if (!encoded) {
+    return Error::io(fmt::format("cannot write image '{}' ({}): {}", path.string(),
+                                 describeType(image.type()), encoded.error().message));
+  }
+  const std::vector<uint8_t>& bytes = *encoded;
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
     return Error::io(

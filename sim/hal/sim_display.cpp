@@ -8,9 +8,8 @@
 #include <system_error>
 #include <utility>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "hal/settings_reader.h"
+#include "pipeline/camera/frame_io.h"
 
 namespace lenslet::sim {
 namespace {
@@ -192,15 +191,12 @@ std::optional<int64_t> SimDisplay::takeCompletedFlipDevice() {
 
 void SimDisplay::dump(const cv::Mat& frame, uint64_t sequence) {
   const std::filesystem::path path = options_.dump_dir / ("frame_" + padded(sequence, 8) + ".png");
-  try {
-    if (cv::imwrite(path.string(), frame, {cv::IMWRITE_PNG_COMPRESSION, 1})) {
-      ++dumped_;
-      return;
-    }
-    last_dump_error_ = "cannot write " + path.string();
-  } catch (const std::exception& e) {
-    last_dump_error_ = "cannot write " + path.string() + ": " + e.what();
+  const Status written = writeImage(path, frame, /*png_compression_level=*/1);
+  if (written) {
+    ++dumped_;
+    return;
   }
+  last_dump_error_ = written.error().message;
   ++dump_failures_;
 }
 

@@ -17,7 +17,9 @@ set(LENSLET_FUZZ_PARSER_SOURCES
   pipeline/camera/camera_file.cpp
   pipeline/camera/camera_model.cpp
   pipeline/camera/frame_io.cpp
+  pipeline/camera/jpeg_codec.cpp
   pipeline/camera/png_decoder.cpp
+  pipeline/camera/png_encoder.cpp
   pipeline/io/ply_writer.cpp
   pipeline/kinect2/device_params.cpp
   config/unit_config.cpp
