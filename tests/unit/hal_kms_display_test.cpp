@@ -356,7 +356,9 @@ TEST(HalKmsCommit, ForceLegacyNeverAsksForAtomic) {
 
 // ---------------------------------------------------------------- flips
 
-TEST(HalKmsFlip, OneFlipInFlightAndTheNewestQueuedFrameWins) {
+// The flip pacing itself (one in flight, the newest queued frame wins) is
+// HalDisplayConformance's, for every backend; here what KMS does for it.
+TEST(HalKmsFlip, AFlipIsANonBlockingCommitOfTheOtherBufferAndTheQueuedOneFollowsTheEvent) {
   Rig rig;
   std::unique_ptr<KmsDisplay> display = rig.openOk();
   ASSERT_TRUE(display);
@@ -373,31 +375,15 @@ TEST(HalKmsFlip, OneFlipInFlightAndTheNewestQueuedFrameWins) {
     ASSERT_TRUE(display->present(frame(kW, kH, static_cast<uint8_t>(10 * seq), 0, 0), seq).ok());
   }
   EXPECT_EQ(rec.flips.size(), 1u);  // nothing committed while the flip is in flight
-  EXPECT_EQ(display->stats().replaced, 2u);
-  EXPECT_FALSE(isReadable(display->eventFd()));
-  EXPECT_FALSE(display->takeFlip().has_value());
 
   ASSERT_TRUE(rig.device().completeFlip(1'000'000));
-  EXPECT_TRUE(isReadable(display->eventFd()));
-  const std::optional<FlipEvent> first = display->takeFlip();
-  ASSERT_TRUE(first.has_value());
-  EXPECT_EQ(first->sequence, 1u);
-  EXPECT_EQ(first->timestamp_ns, 1'000'000);
-  EXPECT_FALSE(first->error.has_value());
-  // The queued frame went out with the flip event: only the newest, frame 4.
+  ASSERT_TRUE(display->takeFlip().has_value());
+  // The queued frame went out with the flip event: only the newest, frame 4,
+  // into the buffer that is not on screen.
   ASSERT_EQ(rec.flips.size(), 2u);
   EXPECT_EQ(rec.flips[1].user_data, 4u);
   EXPECT_EQ(rec.flips[1].bytes[0], 40);
   EXPECT_NE(rec.flips[1].fb_id, rec.flips[0].fb_id);
-  EXPECT_FALSE(display->takeFlip().has_value());
-  EXPECT_FALSE(isReadable(display->eventFd()));
-
-  ASSERT_TRUE(rig.device().completeFlip(2'000'000));
-  const std::optional<FlipEvent> second = display->takeFlip();
-  ASSERT_TRUE(second.has_value());
-  EXPECT_EQ(second->sequence, 4u);
-  EXPECT_EQ(second->timestamp_ns, 2'000'000);
-  EXPECT_EQ(display->stats().flips, 2u);
 }
 
 TEST(HalKmsFlip, ABgrPixelLandsAsXrgbAtItsPitchOffset) {

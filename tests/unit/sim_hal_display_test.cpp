@@ -105,39 +105,8 @@ TEST(SimHalDisplay, ACommitExactlyAtVblankMakesTheNextOne) {
   ASSERT_EQ(rig.display.takeFlip()->timestamp_ns, vblank(4));
 }
 
-TEST(SimHalDisplay, OneFlipInFlightAndTheNewestQueuedFrameWins) {
-  Rig rig;
-  rig.clock.advanceTo(1'000'000);
-  // The caller reuses one buffer: the display must have copied it.
-  cv::Mat buffer = panel(1);
-  ASSERT_TRUE(rig.display.present(buffer, 1).ok());
-  panel(2).copyTo(buffer);
-  ASSERT_TRUE(rig.display.present(buffer, 2).ok());  // queued behind 1
-  panel(3).copyTo(buffer);
-  ASSERT_TRUE(rig.display.present(buffer, 3).ok());  // replaces 2
-  EXPECT_TRUE(rig.display.frameQueued());
-  EXPECT_EQ(rig.display.stats().replaced, 1u);
-  panel(99).copyTo(buffer);
-
-  rig.clock.advanceTo(vblank(1));
-  std::optional<hal::FlipEvent> flip = rig.display.takeFlip();
-  ASSERT_TRUE(flip.has_value());
-  EXPECT_EQ(flip->sequence, 1u);
-  EXPECT_TRUE(same(rig.display.lastFrame(), panel(1)));
-  // 3 was committed when 1 completed; it flips at the next vblank.
-  EXPECT_TRUE(rig.display.flipPending());
-  EXPECT_FALSE(rig.display.frameQueued());
-  EXPECT_FALSE(rig.display.takeFlip().has_value());
-  rig.clock.advanceTo(vblank(2));
-  flip = rig.display.takeFlip();
-  ASSERT_TRUE(flip.has_value());
-  EXPECT_EQ(flip->sequence, 3u);
-  EXPECT_EQ(flip->timestamp_ns, vblank(2));
-  EXPECT_TRUE(same(rig.display.lastFrame(), panel(3)));
-  EXPECT_EQ(rig.display.stats().flips, 2u);
-  EXPECT_EQ(rig.display.stats().presented, 3u);
-  EXPECT_FALSE(rig.display.flipPending());
-}
+// One flip in flight and the newest queued frame: HalDisplayConformance
+// (hal_display_conformance_test.cpp), for every backend.
 
 TEST(SimHalDisplay, ALateConsumerStillGetsTheVblankTimestamp) {
   Rig rig;
