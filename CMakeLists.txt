@@ -92,8 +92,11 @@ endif()
 
 # The default configuration, and the camera files it and the simulator use.
 install(FILES config/lenslet.toml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/lenslet)
+install(FILES config/paper.toml DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
 install(DIRECTORY config/cameras DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
 install(DIRECTORY sim/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet)
-# The real Kinect v2 frame that `lenslet bench` renders, with its licence.
-install(DIRECTORY tests/data/rgbd/kinect2-overhead DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet/rgbd)
+# The real frames, with their licences: `lenslet bench` renders
+# kinect2-overhead, `lenslet eval` measures silhouettes on all three.
+install(DIRECTORY tests/data/rgbd/kinect2-overhead tests/data/rgbd/pcl-milk-carton
+  tests/data/rgbd/tum-fr3-office DESTINATION ${CMAKE_INSTALL_DATADIR}/lenslet/rgbd)
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

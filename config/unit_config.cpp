@@ -142,9 +142,12 @@ void readModel(TableReader& t, UnitConfig& c) {
   t.choice<ModelMethod>("method",
                         {{"polygon", ModelMethod::Polygon},
                          {"polygon-edge", ModelMethod::PolygonEdge},
+                         {"polygon-outline", ModelMethod::PolygonOutline},
                          {"points", ModelMethod::Points}},
                         c.method);
   t.get("edge_depth_ratio", c.mesh.edge_depth_ratio, 0.001, 1.0, "of the mean depth");
+  t.get("max_incidence_deg", c.mesh.max_incidence_deg, 1.0, 89.0, "degrees");
+  t.get("noise_sigmas", c.mesh.noise_sigmas, 0.0, 20.0, "noise sigmas");
 }
 
 void readDepthFilter(TableReader& t, UnitConfig& c) {

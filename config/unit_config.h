@@ -69,7 +69,7 @@ struct ServiceSpec {
 struct UnitConfig {
   DisplaySpec display;
   MappingSpec mapping;
-  ModelMethod method = ModelMethod::Polygon;
+  ModelMethod method = ModelMethod::PolygonOutline;  // the kiosk's; the paper's is Polygon
   MeshSpec mesh;
   TemporalFilterSpec depth_filter;  // the live stream's depth, before meshing
   RenderSpec render;

@@ -10,6 +10,8 @@ const char* methodName(ModelMethod method) {
       return "polygon";
     case ModelMethod::PolygonEdge:
       return "polygon-edge";
+    case ModelMethod::PolygonOutline:
+      return "polygon-outline";
     case ModelMethod::Points:
       return "point cloud";
   }
@@ -101,7 +103,14 @@ ControlChange UnitControls::apply(const UnitAction& action) {
       active_ = (active_ + count - 1) % count;
       break;
     case UnitActionKind::ToggleMethod:
-      method_ = method_ == ModelMethod::Points ? ModelMethod::Polygon : ModelMethod::Points;
+      // Back from the point cloud to the configured model (the paper's
+      // polygon when the configuration itself asks for points).
+      if (method_ != ModelMethod::Points) {
+        method_ = ModelMethod::Points;
+      } else {
+        method_ =
+            configured_method_ == ModelMethod::Points ? ModelMethod::Polygon : configured_method_;
+      }
       change.method = true;
       break;
     case UnitActionKind::Freeze:

@@ -14,7 +14,7 @@ rm -rf "$out/lensletd"
 mkdir -p "$out/lensletd"
 
 "$build/firmware/lensletd" --sim --config "$root/config/lenslet.toml" \
-  --scene basic --frames 48 --buttons "$root/sim/buttons/demo.txt" \
+  --scene visitor --frames 48 --buttons "$root/sim/buttons/demo.txt" \
   --dump "$out/lensletd" --dump-every 8
 
 echo "lensletd showed 48 frames; every 8th is in $out/lensletd:"

@@ -20,8 +20,14 @@ void buildPointCloud(const GridMesh& mesh, const ColorSampler& color, PointCloud
 
 std::vector<uint8_t> meshVertexColorsRgb(const GridMesh& mesh, const ColorSampler& color) {
   std::vector<uint8_t> rgb(3 * mesh.vertexCount(), 0);
+  // Valid vertices, and those a kept triangle uses (polygon-outline's
+  // extension vertices have no depth of their own but a position).
+  std::vector<uint8_t> used(mesh.vertex_valid);
+  for (const uint32_t i : mesh.keptTriangles()) {
+    used[i] = 1;
+  }
   for (size_t k = 0; k < mesh.vertexCount(); ++k) {
-    if (!mesh.vertex_valid[k]) {
+    if (!used[k]) {
       continue;
     }
     if (auto bgr = color.atDisplayPoint(mesh.vertex(k)); bgr) {

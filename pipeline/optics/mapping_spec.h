@@ -22,12 +22,14 @@ struct MappingSpec {
   double depth_gain = 1.0;            // s_z = s * depth_gain before the limit below
   double max_depth_extent_mm = 40.0;  // the display's usable depth range (s_z is capped to fit)
 
-  double near_mm = 500.0;  // working range of the camera; points outside are dropped
-  double far_mm = 4500.0;
+  // Working range of the camera; points outside are dropped. The kiosk's
+  // 2 m drops the room behind a visitor at about 1 m (the camera reaches 4.5).
+  double near_mm = 500.0;
+  double far_mm = 2000.0;
 
   // Exponential smoothing of anchor and scale over video frames: 0 = none,
   // towards 1 = slower. Only the live service passes a previous mapping.
-  double smoothing = 0.0;
+  double smoothing = 0.7;  // the kiosk's: a time constant of about 3 frames
 };
 
 }  // namespace lenslet

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "pipeline/mesh/outline_mesh.h"
 #include "pipeline/render/color_sampler.h"
 
 namespace lenslet {
@@ -53,8 +54,12 @@ FrameResult FrameRenderer::render(const RgbdFrame& frame, ModelMethod method,
   result.timings.mapping_ms = msSince(t);
 
   t = Clock::now();
-  buildGridMesh(frame.depth_mm, *rays_, result.mapping, mapping_spec_,
-                method == ModelMethod::PolygonEdge, mesh_spec_, mesh_);
+  if (method == ModelMethod::PolygonOutline) {
+    buildOutlineMesh(frame.depth_mm, *rays_, result.mapping, mapping_spec_, mesh_spec_, mesh_);
+  } else {
+    buildGridMesh(frame.depth_mm, *rays_, result.mapping, mapping_spec_,
+                  method == ModelMethod::PolygonEdge, mesh_spec_, mesh_);
+  }
   result.timings.mesh_ms = msSince(t);
   const ColorSampler color(frame.camera, frame.color, result.mapping);
 

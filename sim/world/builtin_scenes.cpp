@@ -1,8 +1,9 @@
-// The three built-in scenes, after the seed paper's Fig. 12 (from a simple to
+// The built-in scenes. Three after the seed paper's Fig. 12 (from a simple to
 // a complex real object, and several objects): "basic", "complicated" and
 // "multi". Everything sits 0.8-1.5 m from the camera, in front of a wall, with
 // fine text and stripe textures so that the colour camera's resolution (about
-// 1 mm per pixel at 1 m, against about 3 mm per depth pixel) matters.
+// 1 mm per pixel at 1 m, against about 3 mm per depth pixel) matters. And the
+// kiosk's demo subject, "visitor".
 
 #include <array>
 #include <string_view>
@@ -122,13 +123,90 @@ pose = { position_mm = [0, 230, 1250] }
 texture = { type = "checker", squares = [28, 20], colors = ["#6b5a3c", "#b8a27a"] }
 )toml";
 
+// The kiosk's own subject: a visitor's head and shoulders about 1 m from
+// the unit, in front of the room (beyond the kiosk's 2 m far limit). Skin,
+// hair and a checked shirt are procedural.
+constexpr std::string_view kVisitor = R"toml(
+name = "visitor"
+description = "a visitor's head and shoulders 1 m in front of the kiosk, the room behind"
+subject = ["head", "hair", "neck", "shoulders", "torso"]
+
+[background]
+distance_mm = 3200
+texture = { type = "noise", seed = 5, feature_size = 0.03, colors = ["#b4ac9c", "#7c7466"], resolution = 1024 }
+
+[[object]]
+name = "head"
+type = "sphere"
+radius_mm = 92
+pose = { position_mm = [0, -200, 1000], rotation_deg = [0, 0, 0] }
+motion = { oscillation = { amplitude_mm = [12, 0, 0], frequency_hz = 0.25 } }
+texture = { type = "noise", seed = 21, feature_size = 0.01, octaves = 3, colors = ["#e8b89a", "#c98f70"], resolution = 2048 }
+
+[[object]]
+name = "hair"
+type = "sphere"
+radius_mm = 96
+pose = { position_mm = [0, -225, 1030] }
+motion = { oscillation = { amplitude_mm = [12, 0, 0], frequency_hz = 0.25 } }
+texture = { type = "noise", seed = 22, feature_size = 0.004, octaves = 2, colors = ["#3a2618", "#1c120a"], resolution = 2048 }
+
+[[object]]
+name = "left_eye"
+type = "sphere"
+radius_mm = 11
+pose = { position_mm = [-32, -215, 916] }
+motion = { oscillation = { amplitude_mm = [12, 0, 0], frequency_hz = 0.25 } }
+texture = { type = "solid", color = "#2a1e18" }
+
+[[object]]
+name = "right_eye"
+type = "sphere"
+radius_mm = 11
+pose = { position_mm = [32, -215, 916] }
+motion = { oscillation = { amplitude_mm = [12, 0, 0], frequency_hz = 0.25 } }
+texture = { type = "solid", color = "#2a1e18" }
+
+[[object]]
+name = "nose"
+type = "sphere"
+radius_mm = 17
+pose = { position_mm = [0, -185, 910] }
+motion = { oscillation = { amplitude_mm = [12, 0, 0], frequency_hz = 0.25 } }
+texture = { type = "noise", seed = 23, feature_size = 0.05, colors = ["#dca88a", "#c48868"] }
+
+[[object]]
+name = "neck"
+type = "cylinder"
+radius_mm = 50
+height_mm = 120
+pose = { position_mm = [0, -70, 1020] }
+texture = { type = "noise", seed = 24, feature_size = 0.02, colors = ["#dcaa8c", "#bd8566"] }
+
+[[object]]
+name = "shoulders"
+type = "cylinder"
+radius_mm = 75
+height_mm = 400
+pose = { position_mm = [0, 20, 1060], rotation_deg = [0, 0, 90] }
+texture = { type = "checker", squares = [36, 12], colors = ["#284a7c", "#d8dce6"] }
+
+[[object]]
+name = "torso"
+type = "cylinder"
+radius_mm = 170
+height_mm = 420
+pose = { position_mm = [0, 250, 1080] }
+texture = { type = "checker", squares = [48, 16], colors = ["#284a7c", "#d8dce6"] }
+)toml";
+
 struct Builtin {
   std::string_view name;
   std::string_view text;
 };
 
-constexpr std::array<Builtin, 3> kBuiltins = {
-    {{"basic", kBasic}, {"complicated", kComplicated}, {"multi", kMulti}}};
+constexpr std::array<Builtin, 4> kBuiltins = {
+    {{"basic", kBasic}, {"complicated", kComplicated}, {"multi", kMulti}, {"visitor", kVisitor}}};
 
 }  // namespace
 
@@ -139,6 +217,10 @@ std::string_view builtinSceneText(std::string_view name) {
     }
   }
   return {};
+}
+
+std::vector<std::string> paperSceneNames() {
+  return {"basic", "complicated", "multi"};
 }
 
 std::vector<std::string> builtinSceneNames() {

@@ -183,10 +183,13 @@ Result<SceneDescription> parseScene(std::string_view toml, const std::string& so
                                     const std::filesystem::path& base_dir);
 Result<SceneDescription> loadSceneFile(const std::filesystem::path& path);
 
-// The built-in scenes after the seed paper's Fig. 12 ("basic", "complicated",
-// "multi"), embedded as TOML text so that they work without files.
+// The built-in scenes, embedded as TOML text so that they work without
+// files: after the seed paper's Fig. 12 ("basic", "complicated", "multi"),
+// and the kiosk's demo subject ("visitor", head and shoulders at 1 m).
 Result<SceneDescription> builtinScene(std::string_view name);
 std::vector<std::string> builtinSceneNames();
+// The paper's three, which `lenslet eval` compares with its Fig. 14.
+std::vector<std::string> paperSceneNames();
 // The TOML text of a built-in scene (empty if unknown), e.g. as a template.
 std::string_view builtinSceneText(std::string_view name);
 

@@ -32,8 +32,24 @@ check "results.csv has the documented header" \
   test "$(head -n 1 "$tmp/a/results.csv")" = "scene,plane_mm,method,psnr_db,ssim,reference"
 check "results.csv has rows for both references" \
   test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f6 | sort -u | tr '\n' ' ')" = "camera_visible full "
-check "results.csv has rows for three methods" \
-  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f3 | sort -u | tr '\n' ' ')" = "points polygon polygon-edge "
+check "results.csv has rows for four methods" \
+  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f3 | sort -u | tr '\n' ' ')" = "points polygon polygon-edge polygon-outline "
+check "results.csv has the paper's three scenes" \
+  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f1 | sort -u | tr '\n' ' ')" = "basic complicated multi "
+
+# Silhouettes: a row per polygon method for every real frame and built-in
+# scene, and polygon-outline leaves less unlit than polygon-edge on each.
+check "silhouettes.csv has the documented header" \
+  test "$(head -n 1 "$tmp/a/silhouettes.csv")" = "source,kind,method,skins_percent,missing_percent"
+for source in kinect2-overhead pcl-milk-carton tum-fr3-office basic complicated multi visitor; do
+  check "silhouettes.csv has $source for three methods" \
+    test "$(grep -c "^$source," "$tmp/a/silhouettes.csv")" -eq 3
+done
+awk -F, 'NR > 1 { m[$1 "," $3] = $5; src[$1] = 1 }
+  END { bad = 0; for (s in src) if (!(m[s ",polygon-outline"] < m[s ",polygon-edge"])) { print s; bad++ }
+        exit bad > 0 }' "$tmp/a/silhouettes.csv" >"$tmp/sil.txt"
+check "polygon-outline leaves less unlit than polygon-edge everywhere" test $? -eq 0 || cat "$tmp/sil.txt"
+check "results.md has the silhouette table" grep -q '^## Silhouettes' "$tmp/a/results.md"
 
 # What the paper's comparison must show in our simulation (docs/RESULTS.md):
 # both polygon methods beat the point cloud in SSIM in every cell, in PSNR in

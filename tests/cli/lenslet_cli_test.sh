@@ -194,7 +194,7 @@ report "lenslet without a subcommand exits 2"
 
 # --- 2. happy path ---------------------------------------------------------
 
-for method in polygon polygon-edge points; do
+for method in polygon-outline polygon polygon-edge points; do
   out=$TMP/eia_$method.png
   render --method "$method" --out "$out"
   expect_rc 0
@@ -204,7 +204,8 @@ for method in polygon polygon-edge points; do
 done
 expect_differ "$TMP/eia_polygon.png" "$TMP/eia_points.png"
 expect_differ "$TMP/eia_polygon.png" "$TMP/eia_polygon-edge.png"
-report "the three methods give different EIAs"
+expect_differ "$TMP/eia_polygon.png" "$TMP/eia_polygon-outline.png"
+report "the four methods give different EIAs"
 
 render --out "$TMP/eia_default.png" --panel-out "$TMP/panel.png" --mesh-out "$TMP/mesh.ply"
 expect_rc 0
@@ -213,8 +214,8 @@ expect_png "$TMP/panel.png" 3840x2160
 expect_stdout "wrote EIA 840x840" "wrote panel 3840x2160" "to $TMP/panel.png" "to $TMP/mesh.ply"
 report "render --panel-out writes a 3840x2160 panel PNG"
 
-expect_same "$TMP/eia_default.png" "$TMP/eia_polygon.png"
-report "render is deterministic and polygon is the default method"
+expect_same "$TMP/eia_default.png" "$TMP/eia_polygon-outline.png"
+report "render is deterministic and polygon-outline (the kiosk's) is the default method"
 
 # PLY: header lines, counts > 0, and a file size that matches the header
 # (binary little endian: the declared properties times the counts).
@@ -662,6 +663,49 @@ esac
 [ "$RC" -ne 1 ] || grep -qF -e "no camera found" -e "BACKEND" "$TMP/stdout" ||
   fail "exit 1 without 'no camera found' or a table"
 report "probe exits 0 with a table or 1 with a hint"
+
+# --- eval --scene: a user's own scene file beside the built-in ones -------
+
+cat >"$TMP/own_scene.toml" <<EOT
+name = "own"
+subject = ["ball", "pyramid"]
+
+[[object]]
+name = "ball"
+type = "sphere"
+radius_mm = 100
+segments = 64
+pose = { position_mm = [-120, 0, 1100] }
+texture = { type = "checker", squares = [16, 8], colors = ["#c83c28", "#f5f0e6"] }
+
+[[object]]
+name = "pyramid"
+type = "mesh"
+file = "$ROOT/sim/scenes/meshes/pyramid.obj"
+scale = 100.0
+pose = { position_mm = [140, 0, 1150] }
+texture = { type = "stripes", period = 0.05, colors = ["#1e3c8c", "#e6e6dc"] }
+EOT
+run eval --quick --scene "$TMP/own_scene.toml" --out "$TMP/eval_own"
+expect_rc 0
+expect_stderr "eval [" " own 43 mm: points "
+[ "$(grep -c '^own,' "$TMP/eval_own/results.csv" 2>/dev/null)" = 24 ] ||
+  fail "results.csv lacks the 24 rows of scene 'own' (3 planes x 4 methods x 2 references)"
+[ "$(grep -c '^own,scene,' "$TMP/eval_own/silhouettes.csv" 2>/dev/null)" = 3 ] ||
+  fail "silhouettes.csv lacks the 3 rows of scene 'own'"
+expect_in "$TMP/eval_own/results.md" "flicker own: " "| own |"
+report "eval --scene FILE evaluates the file's scene (a PLY/OBJ mesh included) beside the built-in ones"
+
+run eval --quick --scene "$TMP/own_scene.toml" --scene "$TMP/own_scene.toml" --out "$TMP/eval_twice"
+expect_rc 1
+expect_stderr "--scene" "own_scene.toml" "'own' is already taken"
+report "eval --scene refuses a scene name given twice, naming the file"
+
+sed 's/radius_mm = 100/radius_mm = -5/' "$TMP/own_scene.toml" >"$TMP/bad_scene.toml"
+run eval --quick --scene "$TMP/bad_scene.toml" --out "$TMP/eval_bad"
+expect_rc 1
+expect_stderr "bad_scene.toml" "radius_mm"
+report "eval --scene with a bad scene file exits 1 naming the file and key"
 
 # No command above may have ended in the catch-all of main().
 LAST_CMD=

@@ -58,6 +58,8 @@ void expectSameConfig(const UnitConfig& a, const UnitConfig& b) {
 
   EXPECT_EQ(a.method, b.method);
   EXPECT_EQ(a.mesh.edge_depth_ratio, b.mesh.edge_depth_ratio);
+  EXPECT_EQ(a.mesh.max_incidence_deg, b.mesh.max_incidence_deg);
+  EXPECT_EQ(a.mesh.noise_sigmas, b.mesh.noise_sigmas);
   EXPECT_EQ(a.render.pickup, b.render.pickup);
   EXPECT_EQ(a.render.background_rgb, b.render.background_rgb);
   EXPECT_EQ(a.render.threads, b.render.threads);
@@ -562,6 +564,31 @@ TEST(UnitConfig, BadServiceValuesAreRefused) {
   expectError("[service]\nwatchdog_frame_age_ms = 10\n", {"service.watchdog_frame_age_ms"});
   expectError("[camera]\nbackend = 3\n",
               {"camera.backend = 3: wrong type (an integer); allowed a non-empty string"});
+}
+
+}  // namespace
+}  // namespace lenslet
+
+namespace lenslet {
+namespace {
+
+// The paper's profile beside the kiosk's defaults: its lateral scale, grid
+// triangulation, whole range and no smoothing, the display unchanged.
+TEST(Config, ThePapersProfileIsShippedBesideTheKioskDefaults) {
+  const auto paper =
+      loadUnitConfig(std::filesystem::path(LENSLET_SOURCE_DIR) / "config" / "paper.toml");
+  ASSERT_TRUE(paper.ok()) << paper.error().message;
+  EXPECT_EQ(paper->mapping.scale, ScaleMode::Paper);
+  EXPECT_EQ(paper->mapping.far_mm, 4500.0);
+  EXPECT_EQ(paper->mapping.smoothing, 0.0);
+  EXPECT_EQ(paper->method, ModelMethod::Polygon);
+  const UnitConfig kiosk;
+  EXPECT_EQ(kiosk.method, ModelMethod::PolygonOutline);
+  EXPECT_EQ(kiosk.mapping.scale, ScaleMode::Fill);
+  EXPECT_EQ(kiosk.mapping.far_mm, 2000.0);
+  EXPECT_GT(kiosk.mapping.smoothing, 0.0);
+  EXPECT_EQ(paper->display.lenses_x, kiosk.display.lenses_x);
+  EXPECT_EQ(paper->display.pixels_per_lens, kiosk.display.pixels_per_lens);
 }
 
 }  // namespace

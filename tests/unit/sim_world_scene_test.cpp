@@ -343,7 +343,8 @@ motion = { velocity_mm_s = [100, 0, 0], angular_velocity_deg_s = [0, 0, 90], osc
 
 TEST(SimWorldScene, BuiltinScenesLoadWithSubjectsAtKinectDistance) {
   const auto names = builtinSceneNames();
-  ASSERT_EQ(names, (std::vector<std::string>{"basic", "complicated", "multi"}));
+  ASSERT_EQ(names, (std::vector<std::string>{"basic", "complicated", "multi", "visitor"}));
+  EXPECT_EQ(paperSceneNames(), (std::vector<std::string>{"basic", "complicated", "multi"}));
   for (const std::string& name : names) {
     Result<SceneDescription> scene = builtinScene(name);
     ASSERT_TRUE(scene.ok()) << name << ": " << scene.error().message;

@@ -1,10 +1,13 @@
 // lenslet eval: the source paper's evaluation (Figs. 12-14) on the simulated
-// Kinect v2. For each built-in scene and depth plane, the subject's centre
-// is placed at the plane, the EIAs of every method are built from the
-// simulated capture, reconstructed by CIIR at the plane and compared with the
-// CIIR of the ground-truth EIA (the scene's exact geometry and textures,
-// same mapping).
+// Kinect v2. For each built-in scene (and each --scene file) and depth plane,
+// the subject's centre is placed at the plane, the EIAs of every method are
+// built from the simulated capture, reconstructed by CIIR at the plane and
+// compared with the CIIR of the ground-truth EIA (the scene's exact geometry
+// and textures, same mapping). Then the silhouettes of every polygon method
+// against the point cloud's footprint, on the real frames and the scenes at
+// the kiosk's framing, and the flicker of each still scene.
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -17,8 +20,10 @@
 #include <opencv2/core.hpp>
 
 #include "pipeline/camera/frame_io.h"
+#include "pipeline/camera/sample_frames.h"
 #include "pipeline/eval/ciir.h"
 #include "pipeline/eval/image_metrics.h"
+#include "pipeline/eval/silhouette_figures.h"
 #include "pipeline/render/frame_renderer.h"
 #include "sim/world/flicker.h"
 #include "sim/world/ground_truth.h"
@@ -39,6 +44,7 @@ struct EvalOptions {
   bool quick = false;
   uint64_t seed = 1;
   std::string sheet_scene = "multi";
+  std::vector<std::string> scene_files;
 };
 
 struct MethodSpec {
@@ -47,7 +53,74 @@ struct MethodSpec {
 };
 const MethodSpec kMethods[] = {{"points", ModelMethod::Points},
                                {"polygon", ModelMethod::Polygon},
-                               {"polygon-edge", ModelMethod::PolygonEdge}};
+                               {"polygon-edge", ModelMethod::PolygonEdge},
+                               {"polygon-outline", ModelMethod::PolygonOutline}};
+
+struct NamedScene {
+  std::string name;
+  sim::SceneDescription scene;
+};
+
+// The paper's built-in scenes, then the files (named by their own `name`,
+// which must not repeat a built-in's or an earlier file's).
+Result<std::vector<NamedScene>> evalScenes(const std::vector<std::string>& files) {
+  std::vector<NamedScene> scenes;
+  for (const std::string& name : sim::paperSceneNames()) {
+    auto scene = sim::builtinScene(name);
+    if (!scene) {
+      return scene.error();
+    }
+    scenes.push_back({name, std::move(scene).value()});
+  }
+  for (const std::string& file : files) {
+    auto scene = sim::loadSceneFile(file);
+    if (!scene) {
+      return scene.error().within("--scene " + file);
+    }
+    const std::string name =
+        scene->name.empty() ? std::filesystem::path(file).stem().string() : scene->name;
+    const auto builtins = sim::builtinSceneNames();
+    for (const NamedScene& s : scenes) {
+      if (s.name == name || std::find(builtins.begin(), builtins.end(), name) != builtins.end()) {
+        return Error::configuration(fmt::format(
+            "--scene {}: scene name '{}' is already taken (built-in or an earlier --scene); "
+            "rename it in the file",
+            file, name));
+      }
+    }
+    scenes.push_back({name, std::move(scene).value()});
+  }
+  return scenes;
+}
+
+// The kiosk's framing for the silhouette figures: the subject fills the
+// array, its centre at 43 mm; the polygon methods against the point cloud.
+std::vector<SilhouetteRow> silhouetteRows(const std::string& source, const std::string& kind,
+                                          const RgbdFrame& frame, const UnitConfig& cfg,
+                                          double near_mm, double far_mm, ThreadPool& pool) {
+  MappingSpec mapping = cfg.mapping;
+  mapping.anchor = AnchorMode::Auto;
+  mapping.scale = ScaleMode::Fill;
+  mapping.smoothing = 0.0;
+  mapping.near_mm = near_mm;
+  mapping.far_mm = far_mm;
+  FrameRenderer renderer(cfg.display, mapping, cfg.mesh, cfg.render, pool);
+  cv::Mat points;
+  renderer.render(frame, ModelMethod::Points, 43.0, points);
+  const cv::Vec3b background(cfg.render.background_rgb[2], cfg.render.background_rgb[1],
+                             cfg.render.background_rgb[0]);
+  std::vector<SilhouetteRow> rows;
+  for (const MethodSpec& m : kMethods) {
+    if (m.method == ModelMethod::Points) {
+      continue;
+    }
+    cv::Mat eia;
+    renderer.render(frame, m.method, 43.0, eia);
+    const SilhouetteFigures f = measureSilhouettes(eia, points, renderer.display(), background);
+    rows.push_back({source, kind, m.name, f.skins, f.missing});
+  }
+  return rows;
+}
 
 int runEval(const EvalOptions& o) {
   const std::string cmd = "eval";
@@ -75,7 +148,15 @@ int runEval(const EvalOptions& o) {
   cfg.mapping.near_mm = 500.0;
   cfg.mapping.far_mm = 2000.0;
   const std::vector<double> planes = {32.0, 43.0, 53.0};
-  std::vector<std::string> scenes = sim::builtinSceneNames();
+  auto named_scenes = evalScenes(o.scene_files);
+  if (!named_scenes) {
+    reportError(cmd, named_scenes.error().message);
+    return kExitFailure;
+  }
+  std::vector<std::string> scenes;
+  for (const NamedScene& s : *named_scenes) {
+    scenes.push_back(s.name);
+  }
 
   auto kinect_spec = sim::defaultKinect2SimSpec();
   if (!kinect_spec) {
@@ -91,14 +172,15 @@ int runEval(const EvalOptions& o) {
   const size_t total = scenes.size() * planes.size();
   size_t done = 0;
 
-  for (const std::string& scene_name : scenes) {
-    auto scene = sim::builtinScene(scene_name);
-    if (!scene) {
-      reportError(cmd, scene.error().message);
-      return kExitFailure;
-    }
-    sim::SimulatedKinect2 kinect(*scene, *kinect_spec, pool.threadCount());
+  std::vector<SilhouetteRow> silhouettes;
+  for (const NamedScene& named : *named_scenes) {
+    const std::string& scene_name = named.name;
+    sim::SimulatedKinect2 kinect(named.scene, *kinect_spec, pool.threadCount());
     const RgbdFrame frame = kinect.capture(0.0, 1);
+    // The kiosk's range, which drops the wall behind the subject.
+    for (SilhouetteRow& r : silhouetteRows(scene_name, "scene", frame, cfg, 500.0, 2000.0, pool)) {
+      silhouettes.push_back(std::move(r));
+    }
     const sim::WorldTracer& world = kinect.world();  // the scene at the capture's time
     cfg.mapping.fixed_anchor_mm = world.subjectCentre();
     FrameRenderer renderer(cfg.display, cfg.mapping, cfg.mesh, cfg.render, pool);
@@ -151,27 +233,63 @@ int runEval(const EvalOptions& o) {
       ++done;
       const double elapsed =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const EvalRow* r = &rows[rows.size() - 6];  // full, visible for each method
+      const EvalRow* r = &rows[rows.size() - 8];  // full, visible for each method
       fmt::print(stderr,
                  "eval [{}/{}] {} {:g} mm: points {:.1f} dB, polygon {:.1f} dB, polygon-edge "
-                 "{:.1f} dB; camera-visible reference {:.1f} / {:.1f} / {:.1f} dB ({:.0f} s)\n",
-                 done, total, scene_name, z, r[0].psnr_db, r[2].psnr_db, r[4].psnr_db, r[1].psnr_db,
-                 r[3].psnr_db, r[5].psnr_db, elapsed);
+                 "{:.1f} dB, polygon-outline {:.1f} dB; camera-visible reference {:.1f} / {:.1f} / "
+                 "{:.1f} / {:.1f} dB ({:.0f} s)\n",
+                 done, total, scene_name, z, r[0].psnr_db, r[2].psnr_db, r[4].psnr_db, r[6].psnr_db,
+                 r[1].psnr_db, r[3].psnr_db, r[5].psnr_db, r[7].psnr_db, elapsed);
     }
     if (make_sheet) {
       sheet.insert(sheet.begin(), std::move(eia_row));
     }
   }
 
-  // Steadiness: each scene frozen, filmed again and again, at the start
-  // preset with the unit's depth filter.
-  std::vector<FlickerRow> flicker;
-  for (const std::string& scene_name : scenes) {
-    auto scene = sim::builtinScene(scene_name);
+  // The other built-in scenes (the kiosk's visitor): silhouettes only, the
+  // paper's table keeps its three.
+  for (const std::string& name : sim::builtinSceneNames()) {
+    const auto paper = sim::paperSceneNames();
+    if (std::find(paper.begin(), paper.end(), name) != paper.end()) {
+      continue;
+    }
+    auto scene = sim::builtinScene(name);
     if (!scene) {
       reportError(cmd, scene.error().message);
       return kExitFailure;
     }
+    sim::SimulatedKinect2 kinect(*scene, *kinect_spec, pool.threadCount());
+    const RgbdFrame frame = kinect.capture(0.0, 1);
+    for (SilhouetteRow& r : silhouetteRows(name, "scene", frame, cfg, 500.0, 2000.0, pool)) {
+      silhouettes.push_back(std::move(r));
+    }
+  }
+
+  // Silhouettes of the real frames, over the camera's whole range (what
+  // stands behind the subject included). A frame that is not installed is
+  // left out with a note.
+  for (const SampleFrame& s : sampleFrames()) {
+    auto frame = loadSampleFrame(s);
+    if (!frame) {
+      fmt::print(stderr, "eval: {}, ignoring\n", frame.error().message);
+      continue;
+    }
+    for (SilhouetteRow& r :
+         silhouetteRows(s.name, "real frame", *frame, cfg, 500.0, 4500.0, pool)) {
+      silhouettes.push_back(std::move(r));
+    }
+  }
+  for (const SilhouetteRow& r : silhouettes) {
+    fmt::print(stderr, "eval silhouettes {} {}: skins {:.2f} %, missing {:.2f} %\n", r.source,
+               r.method, 100.0 * r.skins, 100.0 * r.missing);
+  }
+
+  // Steadiness: each scene frozen, filmed again and again, at the start
+  // preset with the unit's depth filter.
+  std::vector<FlickerRow> flicker;
+  for (const NamedScene& named : *named_scenes) {
+    const std::string& scene_name = named.name;
+    const sim::SceneDescription* scene = &named.scene;
     sim::FlickerSetup setup{cfg.display,
                             cfg.mapping,
                             cfg.mesh,
@@ -196,13 +314,15 @@ int runEval(const EvalOptions& o) {
   };
   const fs::path out(o.out);
   const std::string settings = fmt::format(
-      "Scenes: built-in {}; simulated Kinect v2 (seed {}); planes 32 / 43 / 53 mm; paper's lateral "
+      "Scenes: {}; simulated Kinect v2 (seed {}); planes 32 / 43 / 53 mm; paper's lateral "
       "scale; {} x {} lenses, {} x {} px EIA; orthoscopic pickup.",
       fmt::join(scenes, ", "), o.seed, cfg.display.lenses_x, cfg.display.lenses_y,
       DisplayGeometry(cfg.display).eiaWidth(), DisplayGeometry(cfg.display).eiaHeight());
-  for (const Status& s : {writeResultsCsv(out / "results.csv", rows),
-                          writeResultsMarkdown(out / "results.md", rows, flicker, settings),
-                          writeImage(out / "psnr.png", bothPlots(rows))}) {
+  for (const Status& s :
+       {writeResultsCsv(out / "results.csv", rows),
+        writeSilhouettesCsv(out / "silhouettes.csv", silhouettes),
+        writeResultsMarkdown(out / "results.md", rows, flicker, silhouettes, settings),
+        writeImage(out / "psnr.png", bothPlots(rows))}) {
     if (!s) {
       reportError(cmd, s.error().message);
       return kExitFailure;
@@ -218,7 +338,7 @@ int runEval(const EvalOptions& o) {
       return kExitFailure;
     }
   }
-  fmt::print("wrote results.csv, results.md, psnr.png{} to {}\n",
+  fmt::print("wrote results.csv, silhouettes.csv, results.md, psnr.png{} to {}\n",
              sheet.empty() ? "" : fmt::format(", contact-sheet-{}.png", o.sheet_scene), o.out);
   return kExitOk;
 }
@@ -236,6 +356,10 @@ Runner addEvalCommand(CLI::App& app) {
   sub->add_option("--seed", o->seed, "Seed of the simulated camera's noise");
   sub->add_option("--sheet-scene", o->sheet_scene, "Scene of the contact sheet")
       ->check(CLI::IsMember(sim::builtinSceneNames()));
+  sub->add_option("--scene", o->scene_files,
+                  "Also evaluate this scene file (sim/scenes format; meshes from PLY/OBJ); "
+                  "repeatable")
+      ->check(CLI::ExistingFile);
   return [o] { return runEval(*o); };
 }
 

@@ -14,7 +14,9 @@ namespace lenslet::tool {
 
 namespace {
 
-const std::vector<std::string> kMethods = {"points", "polygon", "polygon-edge"};
+const std::vector<std::string> kMethods = {"points", "polygon", "polygon-edge", "polygon-outline"};
+constexpr double kSkinsGoal = 0.005;
+constexpr double kMissingGoal = 0.03;
 
 // BGR colours per method for the plot.
 cv::Scalar methodColor(const std::string& method) {
@@ -24,7 +26,10 @@ cv::Scalar methodColor(const std::string& method) {
   if (method == "polygon") {
     return {200, 120, 30};
   }
-  return {60, 170, 60};
+  if (method == "polygon-edge") {
+    return {60, 170, 60};
+  }
+  return {170, 60, 170};
 }
 
 std::vector<std::string> scenesOf(const std::vector<EvalRow>& rows) {
@@ -115,8 +120,20 @@ Status writeResultsCsv(const std::filesystem::path& path, const std::vector<Eval
   return writeText(path, text);
 }
 
+Status writeSilhouettesCsv(const std::filesystem::path& path,
+                           const std::vector<SilhouetteRow>& rows) {
+  std::string text = "source,kind,method,skins_percent,missing_percent\n";
+  for (const auto& r : rows) {
+    text += fmt::format("{},{},{},{:.3f},{:.3f}\n", r.source, r.kind, r.method, 100.0 * r.skins,
+                        100.0 * r.missing);
+  }
+  return writeText(path, text);
+}
+
 Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& all_rows,
-                            const std::vector<FlickerRow>& flicker, const std::string& settings) {
+                            const std::vector<FlickerRow>& flicker,
+                            const std::vector<SilhouetteRow>& silhouettes,
+                            const std::string& settings) {
   const std::vector<EvalRow> rows = rowsOf(all_rows, "full");
   const std::vector<EvalRow> visible = rowsOf(all_rows, "camera_visible");
   std::string md = "# Lenslet evaluation: PSNR of CIIR reconstructions (Fig. 14 layout)\n\n";
@@ -152,29 +169,33 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
     }
     md += "\n";
   }
-  md += "## Polygon minus point cloud (dB)\n\n| plane |";
-  for (const auto& s : scenes) {
-    md += fmt::format(" {} |", s);
-  }
-  md += "\n|---|";
-  for (size_t k = 0; k < scenes.size(); ++k) {
-    md += "---|";
-  }
-  md += "\n";
-  for (double z : planes) {
-    md += fmt::format("| {:g} mm |", z);
+  // The paper's polygon (its own difference beside), and the kiosk's model.
+  for (const std::string model : {"polygon", "polygon-outline"}) {
+    md += fmt::format("## {} minus point cloud (dB)\n\n| plane |", model);
     for (const auto& s : scenes) {
-      const EvalRow* poly = find(rows, s, z, "polygon");
-      const EvalRow* pts = find(rows, s, z, "points");
-      const auto pp = paperPsnr(s, z, "polygon");
-      const auto pc = paperPsnr(s, z, "points");
-      if (poly == nullptr || pts == nullptr) {
-        md += " - |";
-      } else if (pp && pc) {
-        md += fmt::format(" {:+.1f} (paper {:+.1f}) |", poly->psnr_db - pts->psnr_db, *pp - *pc);
-      } else {
-        md += fmt::format(" {:+.1f} |", poly->psnr_db - pts->psnr_db);
+      md += fmt::format(" {} |", s);
+    }
+    md += "\n|---|";
+    for (size_t k = 0; k < scenes.size(); ++k) {
+      md += "---|";
+    }
+    md += "\n";
+    for (double z : planes) {
+      md += fmt::format("| {:g} mm |", z);
+      for (const auto& s : scenes) {
+        const EvalRow* poly = find(rows, s, z, model);
+        const EvalRow* pts = find(rows, s, z, "points");
+        const auto pp = paperPsnr(s, z, "polygon");
+        const auto pc = paperPsnr(s, z, "points");
+        if (poly == nullptr || pts == nullptr) {
+          md += " - |";
+        } else if (pp && pc && model == "polygon") {
+          md += fmt::format(" {:+.1f} (paper {:+.1f}) |", poly->psnr_db - pts->psnr_db, *pp - *pc);
+        } else {
+          md += fmt::format(" {:+.1f} |", poly->psnr_db - pts->psnr_db);
+        }
       }
+      md += "\n";
     }
     md += "\n";
   }
@@ -202,6 +223,21 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
       }
     }
   }
+  if (!silhouettes.empty()) {
+    md += fmt::format(
+        "\n## Silhouettes\n\nAt the kiosk's framing (the subject fills the array, its centre at "
+        "43 mm), each polygon model's EIA against the point cloud's: skins = % of the model's lit "
+        "pixels outside the point cloud's footprint dilated by 3 px, missing = % of that "
+        "footprint closed by 5 px left unlit. Goal: at most {:g} % skins and {:g} % missing.\n\n"
+        "| source | kind | method | skins % | missing % | goal |\n| --- | --- | --- | --- | --- | "
+        "--- |\n",
+        100.0 * kSkinsGoal, 100.0 * kMissingGoal);
+    for (const SilhouetteRow& r : silhouettes) {
+      const bool met = r.skins <= kSkinsGoal && r.missing <= kMissingGoal;
+      md += fmt::format("| {} | {} | {} | {:.2f} | {:.2f} | {} |\n", r.source, r.kind, r.method,
+                        100.0 * r.skins, 100.0 * r.missing, met ? "met" : "missed");
+    }
+  }
   if (!flicker.empty()) {
     md +=
         "\n## Steadiness\n\nA still scene filmed again and again (only the camera's noise "
@@ -220,7 +256,7 @@ cv::Mat plotResults(const std::vector<EvalRow>& rows, const std::string& title) 
   const auto planes = planesOf(rows);
   const int groups = static_cast<int>(scenes.size() * planes.size());
   const int bar_w = 22, gap = 26, left = 70, right = 30, top = 60, bottom = 110, height = 420;
-  const int group_w = 3 * bar_w + gap;
+  const int group_w = static_cast<int>(kMethods.size()) * bar_w + gap;
   const int width = left + right + std::max(1, groups) * group_w;
   cv::Mat img(top + height + bottom, width, CV_8UC3, cv::Scalar(255, 255, 255));
   double y_max = 10;

@@ -17,7 +17,7 @@ namespace lenslet::tool {
 struct EvalRow {
   std::string scene;    // basic, complicated, multi
   double plane_mm = 0;  // 32, 43, 53
-  std::string method;   // points, polygon, polygon-edge
+  std::string method;   // points, polygon, polygon-edge, polygon-outline
   double psnr_db = 0;
   double ssim = 0;
   // The ground truth compared against: "full" (the whole scene) or
@@ -41,10 +41,27 @@ struct FlickerRow {
   double unfiltered_db = 0;
 };
 
+// Silhouettes of one model against the point cloud's footprint
+// (pipeline/eval/silhouette_figures.h), fractions 0 .. 1.
+struct SilhouetteRow {
+  std::string source;  // a real frame's folder or a scene's name
+  std::string kind;    // "real frame" or "scene"
+  std::string method;  // polygon, polygon-edge, polygon-outline
+  double skins = 0;
+  double missing = 0;
+};
+
 Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows);
 // Also states each scene's flicker as `flicker <scene>: <value> dB`.
+// Header: source,kind,method,skins_percent,missing_percent.
+Status writeSilhouettesCsv(const std::filesystem::path& path,
+                           const std::vector<SilhouetteRow>& rows);
+// Also has the silhouette table, each row marked against the goal (at most
+// 0.5 % skins and 3 % missing).
 Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector<EvalRow>& rows,
-                            const std::vector<FlickerRow>& flicker, const std::string& settings);
+                            const std::vector<FlickerRow>& flicker,
+                            const std::vector<SilhouetteRow>& silhouettes,
+                            const std::string& settings);
 // Grouped bars per (scene, plane), one colour per method, the paper's values
 // as ticks.
 cv::Mat plotResults(

@@ -26,7 +26,7 @@ struct RenderOptions {
   std::string depth;
   double depth_scale = 1000.0;
   std::string color;
-  std::string method = "polygon";
+  std::string method;  // empty: the configuration's
   double preset_mm = std::nan("");
   std::string scale;
   std::string pickup;
@@ -68,7 +68,9 @@ int runRender(const RenderOptions& o) {
     cfg.method = ModelMethod::Polygon;
   } else if (o.method == "polygon-edge") {
     cfg.method = ModelMethod::PolygonEdge;
-  } else {
+  } else if (o.method == "polygon-outline") {
+    cfg.method = ModelMethod::PolygonOutline;
+  } else if (o.method == "points") {
     cfg.method = ModelMethod::Points;
   }
   if (o.scale == "fill") {
@@ -129,7 +131,7 @@ int runRender(const RenderOptions& o) {
   const DisplayGeometry& display = renderer.display();
   fmt::print(
       "method={} z_c={:.1f}mm scale={:.4f} depth_scale={:.4f} anchor=({:.1f},{:.1f},{:.1f})mm\n",
-      o.method, central_depth, result.mapping.scale, result.mapping.depth_scale,
+      modelMethodName(cfg.method), central_depth, result.mapping.scale, result.mapping.depth_scale,
       result.mapping.anchor_mm.x, result.mapping.anchor_mm.y, result.mapping.anchor_mm.z);
   fmt::print("model: {} triangles, {} points; empty_fraction={:.4f}; {:.1f} ms\n", result.triangles,
              result.points, emptyFraction(eia, display, cfg.render.background_rgb),
@@ -181,8 +183,10 @@ Runner addRenderCommand(CLI::App& app) {
       ->check(finiteNumber(1e-6, 1e9));
   sub->add_option("--color", o->color, "Colour image: 8-bit PNG or JPEG at the camera file's size")
       ->required();
-  sub->add_option("--method", o->method, "Model: polygon, polygon-edge or points")
-      ->check(CLI::IsMember({"polygon", "polygon-edge", "points"}));
+  sub->add_option("--method", o->method,
+                  "Model: polygon-outline, polygon, polygon-edge or points; default: the "
+                  "configuration's")
+      ->check(CLI::IsMember({"polygon-outline", "polygon", "polygon-edge", "points"}));
   sub->add_option("--preset", o->preset_mm,
                   "Depth plane z_c in mm (not a preset number) for the subject's centre; "
                   "default: the configuration's start preset")

@@ -1,0 +1,66 @@
+#include "pipeline/eval/silhouette_figures.h"
+
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+
+namespace lenslet {
+
+namespace {
+
+constexpr int kSkinMarginPx = 3;
+constexpr int kClosingPx = 5;
+
+cv::Mat disc(int radius) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+}
+
+cv::Mat litMask(const cv::Mat& eia, const cv::Vec3b& background) {
+  cv::Mat same;
+  cv::inRange(eia, cv::Scalar(background[0], background[1], background[2]),
+              cv::Scalar(background[0], background[1], background[2]), same);
+  return same == 0;
+}
+
+}  // namespace
+
+SilhouetteFigures measureSilhouettes(const cv::Mat& model_eia, const cv::Mat& points_eia,
+                                     const DisplayGeometry& display, const cv::Vec3b& background) {
+  for (const cv::Mat* m : {&model_eia, &points_eia}) {
+    if (m->type() != CV_8UC3 || m->cols != display.eiaWidth() || m->rows != display.eiaHeight()) {
+      throw std::invalid_argument("measureSilhouettes: EIAs must be CV_8UC3 at the EIA size");
+    }
+  }
+  const cv::Mat model = litMask(model_eia, background);
+  const cv::Mat points = litMask(points_eia, background);
+  const cv::Mat dilate_kernel = disc(kSkinMarginPx);
+  const cv::Mat close_kernel = disc(kClosingPx);
+  size_t lit = 0, skins = 0, footprint = 0, missing = 0;
+  for (int j = 0; j < display.lensesY(); ++j) {
+    for (int i = 0; i < display.lensesX(); ++i) {
+      const PixelSpan c = display.columnSpan(i), r = display.rowSpan(j);
+      const cv::Rect cell(c.begin, r.begin, c.size(), r.size());
+      // Copies, so that the morphology sees nothing outside the cell.
+      const cv::Mat m = model(cell).clone();
+      const cv::Mat p = points(cell).clone();
+      cv::Mat grown, padded, closed;
+      cv::dilate(p, grown, dilate_kernel);
+      // Closed with room around the cell, so that its edges neither grow
+      // the footprint nor erode it.
+      const int pad = 2 * kClosingPx + 1;
+      cv::copyMakeBorder(p, padded, pad, pad, pad, pad, cv::BORDER_CONSTANT, cv::Scalar(0));
+      cv::morphologyEx(padded, closed, cv::MORPH_CLOSE, close_kernel);
+      closed = closed(cv::Rect(pad, pad, cell.width, cell.height));
+      lit += static_cast<size_t>(cv::countNonZero(m));
+      skins += static_cast<size_t>(cv::countNonZero(m & ~grown));
+      footprint += static_cast<size_t>(cv::countNonZero(closed));
+      missing += static_cast<size_t>(cv::countNonZero(closed & ~m));
+    }
+  }
+  SilhouetteFigures f;
+  f.skins = lit ? static_cast<double>(skins) / static_cast<double>(lit) : 0.0;
+  f.missing = footprint ? static_cast<double>(missing) / static_cast<double>(footprint) : 0.0;
+  return f;
+}
+
+}  // namespace lenslet
