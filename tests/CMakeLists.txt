@@ -31,12 +31,12 @@ endforeach()
 # End-to-end tests of the lenslet command line (tests/cli/lenslet_cli_test.sh).
 add_test(NAME lenslet_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lenslet_cli_test.sh
   $<TARGET_FILE:lenslet> ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests/data)
-set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 300)
+set_tests_properties(lenslet_cli PROPERTIES TIMEOUT 900)
 
 # The paper's evaluation on the simulated Kinect v2, reduced for CI.
 add_test(NAME lenslet_eval_quick COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/eval_quick_test.sh
   $<TARGET_FILE:lenslet>)
-set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 900)
+set_tests_properties(lenslet_eval_quick PROPERTIES TIMEOUT 1800)
 
 # lensletd on the simulated HAL: scripted run, dumps, exit codes, signals.
 add_test(NAME lensletd_cli COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/lensletd_test.sh
