@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -298,6 +299,10 @@ constexpr float kMinProjectedZ = 0.5f;
 // float rounding of rays and projections (about 1e-3 px).
 constexpr float kRectMargin = 0.05f;
 
+// The pyramid is walked down to blocks of 2^kBlockLevel x 2^kBlockLevel
+// cells (eight lanes wide), whose cells are then bounded eight at a time.
+constexpr int kBlockLevel = 3;
+
 struct PixelRect {
   int x0, y0, x1, y1;  // inclusive
   bool empty() const { return x0 > x1 || y0 > y1; }
@@ -317,9 +322,70 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
                    std::min(to.y1, floorToInt(py_hi + kRectMargin))};
 }
 
+// Eight floats or ints: AVX2 registers in the AVX2 build, pairs of SSE2
+// registers in the baseline one (same operations, so the same bits). The
+// helpers are always inlined, so no vector crosses a call and the ABI note
+// that GCC gives for 32-byte vectors without AVX does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
+using F8 = float __attribute__((vector_size(32)));
+using I8 = int32_t __attribute__((vector_size(32)));
+
+[[gnu::always_inline]] inline F8 load8(const float* p) {
+  F8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+[[gnu::always_inline]] inline F8 splat(float v) {
+  return F8{} + v;
+}
+[[gnu::always_inline]] inline F8 vmin(F8 a, F8 b) {
+  return a < b ? a : b;
+}
+[[gnu::always_inline]] inline F8 vmax(F8 a, F8 b) {
+  return a > b ? a : b;
+}
+[[gnu::always_inline]] inline I8 vmin(I8 a, I8 b) {
+  return a < b ? a : b;
+}
+[[gnu::always_inline]] inline I8 vmax(I8 a, I8 b) {
+  return a > b ? a : b;
+}
+// floor and ceil to int of values within +-1e7 (clamped), by truncation.
+[[gnu::always_inline]] inline F8 clampRange(F8 v) {
+  return vmax(vmin(v, splat(1e7f)), splat(-1e7f));
+}
+[[gnu::always_inline]] inline I8 floorI(F8 v) {
+  v = clampRange(v);
+  const I8 t = __builtin_convertvector(v, I8);
+  return t + (v < __builtin_convertvector(t, F8));  // true is -1
+}
+[[gnu::always_inline]] inline I8 ceilI(F8 v) {
+  v = clampRange(v);
+  const I8 t = __builtin_convertvector(v, I8);
+  return t - (v > __builtin_convertvector(t, F8));
+}
+[[gnu::always_inline]] inline unsigned bits8(I8 m) {
+  unsigned out = 0;
+  for (int k = 0; k < 8; ++k) {
+    out |= (m[k] != 0 ? 1u : 0u) << k;
+  }
+  return out;
+}
+
+// A row of up to 9 vertices projected through the lens centre, as two
+// overlapping vectors: lane i holds vertex i (suffix 0) and vertex i + 1
+// (suffix 1) of the row.
+struct VertexRow {
+  F8 qx0, qy0, qx1, qy1;
+  I8 bad0, bad1;  // too near the lens plane for a bounded projection
+  I8 pos0, pos1;  // in front of the lens plane
+};
+
 [[gnu::always_inline]] inline void rasterLens(const std::vector<Level>& levels,
-                                              const GridMesh& mesh, const float* projective,
-                                              const LensRays& rays, LensHits& hits) {
+                                              const GridMesh& mesh, const float* planes,
+                                              size_t plane_stride, const uint16_t* kept_bits,
+                                              int kept_groups, const LensRays& rays,
+                                              LensHits& hits) {
   const int lw = rays.width, lh = rays.height;
   const size_t n = static_cast<size_t>(lw) * static_cast<size_t>(lh);
   hits.resize(n);
@@ -358,6 +424,7 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
   const uint8_t* kept = mesh.triangle_kept.data();
   const int w = mesh.width;
   const int cells_x = levels[0].width;
+  const int cells_y = levels[0].height;
   struct Entry {
     int level, x, y;
   };
@@ -381,14 +448,14 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
   // Pixels whose rays may pass through the box [lo, hi]: the bounding
   // rectangle of its projection through the lens centre, taken over the
   // parts of it the rays can reach on either side of the lens plane.
-  auto boxRect = [&](const float* lo, const float* hi) {
+  auto boxRect = [&](const float* lo, const float* hi) __attribute__((always_inline)) {
     const float dx = std::max({0.0f, lo[0] - cx, cx - hi[0]});
     const float dy = std::max({0.0f, lo[1] - cy, cy - hi[1]});
     const float reach = std::max({kMinProjectedZ, dx / slope_x, dy / slope_y});
     PixelRect out{live.x1 + 1, live.y1 + 1, live.x0 - 1, live.y0 - 1};  // empty
     const float dx0 = bx * (cx - lo[0]), dx1 = bx * (cx - hi[0]);
     const float dy0 = by * (cy - lo[1]), dy1 = by * (cy - hi[1]);
-    auto add = [&](float za, float zb) {
+    auto add = [&](float za, float zb) __attribute__((always_inline)) {
       const float i0 = 1.0f / za, i1 = 1.0f / zb;
       const float qx[4] = {dx0 * i0, dx0 * i1, dx1 * i0, dx1 * i1};
       const float qy[4] = {dy0 * i0, dy0 * i1, dy1 * i0, dy1 * i1};
@@ -418,7 +485,8 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
   // qc) or within kRectMargin of it: the 2D edge functions only skip pixels
   // whose ray cannot hit it; the 3D test decides.
   auto testPixels = [&](const PixelRect& r, bool bounded, const float* q, const int* corner,
-                        const float* p0, const float* p1, const float* p2, uint32_t prim) {
+                        const float* p0, const float* p1, const float* p2, uint32_t prim)
+      __attribute__((always_inline)) {
     const float qax = q[2 * corner[0]], qay = q[2 * corner[0] + 1];
     const float qbx = q[2 * corner[1]], qby = q[2 * corner[1] + 1];
     const float qcx = q[2 * corner[2]], qcy = q[2 * corner[2] + 1];
@@ -455,17 +523,12 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
     }
   };
 
-  // The cell (x, y)'s triangles, its corners V1..V4 projected to (qx, qy)
-  // (bounded: all four on one side of the lens plane, far enough from it).
-  auto cellTriangles = [&](int x, int y, const float* qx, const float* qy, bool bounded) {
+  // The cell (x, y)'s triangles when its projection is unbounded (a corner
+  // near the lens plane, or corners on both sides of it): each kept
+  // triangle's pixels come from its box.
+  auto unboundedCell = [&](int x, int y) {
     const uint32_t t0 = 2u * static_cast<uint32_t>(y * cells_x + x);
-    const bool k0 = kept[t0] != 0, k1 = kept[t0 + 1] != 0;
-    if (!k0 && !k1) {
-      return;
-    }
-    const float q[8] = {qx[0], qy[0], qx[1], qy[1], qx[2], qy[2], qx[3], qy[3]};
-    const int v1 = y * w + x;
-    const float* p1 = pos + 3 * v1;
+    const float* p1 = pos + 3 * (y * w + x);
     const float* p2 = p1 + 3;
     const float* p4 = p1 + 3 * w;
     const float* p3 = p4 + 3;
@@ -476,41 +539,138 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
                            std::max({a[2], b[2], c[2]})};
       return boxRect(lo, hi);
     };
-    if (k0) {  // (V1, V2, V4)
-      const PixelRect r =
-          bounded ? clipRect(std::min({qx[0], qx[1], qx[3]}), std::max({qx[0], qx[1], qx[3]}),
-                             std::min({qy[0], qy[1], qy[3]}), std::max({qy[0], qy[1], qy[3]}), live)
-                  : triangleBoxRect(p1, p2, p4);
+    static constexpr float kNoQ[8] = {};
+    static constexpr int kCorners[3] = {0, 1, 2};
+    if (kept[t0] != 0) {  // (V1, V2, V4)
+      const PixelRect r = triangleBoxRect(p1, p2, p4);
       if (!r.empty()) {
-        static constexpr int kCorners[3] = {0, 1, 3};
-        testPixels(r, bounded, q, kCorners, p1, p2, p4, t0);
+        testPixels(r, false, kNoQ, kCorners, p1, p2, p4, t0);
       }
     }
-    if (k1) {  // (V2, V3, V4)
-      const PixelRect r =
-          bounded ? clipRect(std::min({qx[1], qx[2], qx[3]}), std::max({qx[1], qx[2], qx[3]}),
-                             std::min({qy[1], qy[2], qy[3]}), std::max({qy[1], qy[2], qy[3]}), live)
-                  : triangleBoxRect(p2, p3, p4);
+    if (kept[t0 + 1] != 0) {  // (V2, V3, V4)
+      const PixelRect r = triangleBoxRect(p2, p3, p4);
       if (!r.empty()) {
-        static constexpr int kCorners[3] = {1, 2, 3};
-        testPixels(r, bounded, q, kCorners, p2, p3, p4, t0 + 1);
+        testPixels(r, false, kNoQ, kCorners, p2, p3, p4, t0 + 1);
       }
     }
   };
 
-  const int cells_y = levels[0].height;
+  // A block of up to 8 x 8 cells from (x0, y0): each row of cells at once,
+  // eight lanes: project the vertices, bound each triangle's projection,
+  // and test pixels only for the kept triangles whose rectangle holds one.
+  const float* plane_iz = planes;
+  const float* plane_xz = planes + plane_stride;
+  const float* plane_yz = planes + 2 * plane_stride;
+  const float* plane_z = planes + 3 * plane_stride;
+  const F8 ax8 = splat(ax), bx8 = splat(bx), ay8 = splat(ay), by8 = splat(by);
+  const F8 cx8 = splat(cx), cy8 = splat(cy);
+  const F8 margin = splat(kRectMargin);
+  const I8 live_x0 = I8{} + live.x0, live_x1 = I8{} + live.x1;
+  const I8 live_y0 = I8{} + live.y0, live_y1 = I8{} + live.y1;
+  auto projectRow = [&](int vy, int vx, VertexRow& r) __attribute__((always_inline)) {
+    const size_t v = static_cast<size_t>(vy) * w + vx;
+    for (int off = 0; off < 2; ++off) {
+      const F8 iz = load8(plane_iz + v + off), xz = load8(plane_xz + v + off);
+      const F8 yz = load8(plane_yz + v + off), z = load8(plane_z + v + off);
+      const F8 qx = ax8 + bx8 * (cx8 * iz - xz);
+      const F8 qy = ay8 + by8 * (cy8 * iz - yz);
+      const I8 bad = ~((z > kMinProjectedZ) | (z < -kMinProjectedZ));
+      const I8 front = z > 0.0f;
+      (off == 0 ? r.qx0 : r.qx1) = qx;
+      (off == 0 ? r.qy0 : r.qy1) = qy;
+      (off == 0 ? r.bad0 : r.bad1) = bad;
+      (off == 0 ? r.pos0 : r.pos1) = front;
+    }
+  };
+  auto block = [&](int x0, int y0, int nx, int ny) __attribute__((always_inline)) {
+    VertexRow a, b;
+    projectRow(y0, x0, a);
+    const unsigned lanes = (1u << nx) - 1u;
+    for (int j = 0; j < ny; ++j) {
+      const int y = y0 + j;
+      projectRow(y + 1, x0, b);
+      // Corners V1 = a0, V2 = a1, V3 = b1, V4 = b0.
+      const I8 all_front = a.pos0 & a.pos1 & b.pos0 & b.pos1;
+      const I8 any_front = a.pos0 | a.pos1 | b.pos0 | b.pos1;
+      const I8 bounded = ~(a.bad0 | a.bad1 | b.bad0 | b.bad1) & (all_front | ~any_front);
+      // Triangle 0 (V1, V2, V4) and 1 (V2, V3, V4).
+      const F8 t0x_lo = vmin(vmin(a.qx0, a.qx1), b.qx0), t0x_hi = vmax(vmax(a.qx0, a.qx1), b.qx0);
+      const F8 t0y_lo = vmin(vmin(a.qy0, a.qy1), b.qy0), t0y_hi = vmax(vmax(a.qy0, a.qy1), b.qy0);
+      const F8 t1x_lo = vmin(vmin(a.qx1, b.qx1), b.qx0), t1x_hi = vmax(vmax(a.qx1, b.qx1), b.qx0);
+      const F8 t1y_lo = vmin(vmin(a.qy1, b.qy1), b.qy0), t1y_hi = vmax(vmax(a.qy1, b.qy1), b.qy0);
+      alignas(32) int32_t rect[2][4][8];
+      const I8 r0x0 = vmax(ceilI(t0x_lo - margin), live_x0);
+      const I8 r0x1 = vmin(floorI(t0x_hi + margin), live_x1);
+      const I8 r0y0 = vmax(ceilI(t0y_lo - margin), live_y0);
+      const I8 r0y1 = vmin(floorI(t0y_hi + margin), live_y1);
+      const I8 r1x0 = vmax(ceilI(t1x_lo - margin), live_x0);
+      const I8 r1x1 = vmin(floorI(t1x_hi + margin), live_x1);
+      const I8 r1y0 = vmax(ceilI(t1y_lo - margin), live_y0);
+      const I8 r1y1 = vmin(floorI(t1y_hi + margin), live_y1);
+      std::memcpy(rect[0][0], &r0x0, 32);
+      std::memcpy(rect[0][1], &r0y0, 32);
+      std::memcpy(rect[0][2], &r0x1, 32);
+      std::memcpy(rect[0][3], &r0y1, 32);
+      std::memcpy(rect[1][0], &r1x0, 32);
+      std::memcpy(rect[1][1], &r1y0, 32);
+      std::memcpy(rect[1][2], &r1x1, 32);
+      std::memcpy(rect[1][3], &r1y1, 32);
+      const unsigned bounded_bits = bits8(bounded) & lanes;
+      const unsigned hit0 = bits8((r0x0 <= r0x1) & (r0y0 <= r0y1) & bounded);
+      const unsigned hit1 = bits8((r1x0 <= r1x1) & (r1y0 <= r1y1) & bounded);
+      // Kept triangles of the row's cells: bit 2i and 2i + 1 for cell i.
+      const int g = x0 >> 3, shift = 2 * (x0 & 7);
+      const size_t kb = static_cast<size_t>(y) * kept_groups + g;
+      const uint32_t kept_row =
+          (static_cast<uint32_t>(kept_bits[kb]) |
+           (shift > 0 ? static_cast<uint32_t>(kept_bits[kb + 1]) << 16 : 0u)) >>
+          shift;
+      unsigned kept0 = 0, kept1 = 0;
+      for (int i = 0; i < nx; ++i) {
+        kept0 |= ((kept_row >> (2 * i)) & 1u) << i;
+        kept1 |= ((kept_row >> (2 * i + 1)) & 1u) << i;
+      }
+      for (unsigned m = (kept0 | kept1) & lanes & ~bounded_bits; m != 0; m &= m - 1) {
+        unboundedCell(x0 + __builtin_ctz(m), y);
+      }
+      unsigned todo = ((hit0 & kept0) | (hit1 & kept1)) & lanes;
+      for (; todo != 0; todo &= todo - 1) {
+        const int i = __builtin_ctz(todo);
+        const int x = x0 + i;
+        const float q[8] = {a.qx0[i], a.qy0[i], a.qx1[i], a.qy1[i],
+                            b.qx1[i], b.qy1[i], b.qx0[i], b.qy0[i]};
+        const uint32_t t0 = 2u * static_cast<uint32_t>(y * cells_x + x);
+        const float* p1 = pos + 3 * (y * w + x);
+        const float* p2 = p1 + 3;
+        const float* p4 = p1 + 3 * w;
+        const float* p3 = p4 + 3;
+        if ((hit0 & kept0) >> i & 1u) {  // (V1, V2, V4)
+          static constexpr int kCorners[3] = {0, 1, 3};
+          testPixels(PixelRect{rect[0][0][i], rect[0][1][i], rect[0][2][i], rect[0][3][i]}, true, q,
+                     kCorners, p1, p2, p4, t0);
+        }
+        if ((hit1 & kept1) >> i & 1u) {  // (V2, V3, V4)
+          static constexpr int kCorners[3] = {1, 2, 3};
+          testPixels(PixelRect{rect[1][0][i], rect[1][1][i], rect[1][2][i], rect[1][3][i]}, true, q,
+                     kCorners, p2, p3, p4, t0 + 1);
+        }
+      }
+      a = b;
+    }
+  };
+
   while (sp > 0) {
     const Entry e = stack[--sp];
     const Level& level = levels[static_cast<size_t>(e.level)];
-    const Box& b = level.boxes[static_cast<size_t>(e.y) * level.width + e.x];
-    if (isEmpty(b)) {
+    const Box& bx_ = level.boxes[static_cast<size_t>(e.y) * level.width + e.x];
+    if (isEmpty(bx_)) {
       continue;
     }
-    const PixelRect r = boxRect(b.lo, b.hi);
+    const PixelRect r = boxRect(bx_.lo, bx_.hi);
     if (r.empty()) {
       continue;
     }
-    if (e.level > 1) {
+    if (e.level > kBlockLevel) {
       const Level& child = levels[static_cast<size_t>(e.level - 1)];
       const int x_end = std::min(2 * e.x + 2, child.width);
       const int y_end = std::min(2 * e.y + 2, child.height);
@@ -521,31 +681,9 @@ inline PixelRect clipRect(float px_lo, float px_hi, float py_lo, float py_hi, co
       }
       continue;
     }
-    // A block of up to 2 x 2 cells: project its up to 3 x 3 vertices once.
-    const int x0 = 2 * e.x, y0 = 2 * e.y;
-    const int nx = std::min(2, cells_x - x0), ny = std::min(2, cells_y - y0);
-    float vqx[3][3], vqy[3][3];
-    bool vnear[3][3], vpos[3][3];
-    for (int j = 0; j <= ny; ++j) {
-      for (int i = 0; i <= nx; ++i) {
-        const float* pv = projective + 4 * ((y0 + j) * w + x0 + i);  // 1/z, x/z, y/z, z
-        vnear[j][i] = !(std::abs(pv[3]) > kMinProjectedZ);
-        vpos[j][i] = pv[3] > 0.0f;
-        vqx[j][i] = ax + bx * (cx * pv[0] - pv[1]);
-        vqy[j][i] = ay + by * (cy * pv[0] - pv[2]);
-      }
-    }
-    for (int j = 0; j < ny; ++j) {
-      for (int i = 0; i < nx; ++i) {
-        // V1 = (u, v), V2 = (u+1, v), V3 = (u+1, v+1), V4 = (u, v+1).
-        const float qx[4] = {vqx[j][i], vqx[j][i + 1], vqx[j + 1][i + 1], vqx[j + 1][i]};
-        const float qy[4] = {vqy[j][i], vqy[j][i + 1], vqy[j + 1][i + 1], vqy[j + 1][i]};
-        const bool near = vnear[j][i] || vnear[j][i + 1] || vnear[j + 1][i + 1] || vnear[j + 1][i];
-        const int side = vpos[j][i] + vpos[j][i + 1] + vpos[j + 1][i + 1] + vpos[j + 1][i];
-        // Vertices on both sides of the lens plane: unbounded projection.
-        cellTriangles(x0 + i, y0 + j, qx, qy, !near && (side == 0 || side == 4));
-      }
-    }
+    const int size = 1 << e.level;
+    const int x0 = e.x * size, y0 = e.y * size;
+    block(x0, y0, std::min(size, cells_x - x0), std::min(size, cells_y - y0));
   }
   for (size_t i = 0; i < n; ++i) {
     if (hit[i] == 0) {
@@ -612,16 +750,31 @@ void HeightFieldTracer::setMesh(const GridMesh& mesh) {
     levels_[l].height = static_cast<int>(lh);
     levels_[l].boxes.resize(lw * lh);
   }
-  // Projections through a lens centre need 1 / z, x / z, y / z per vertex.
+  // Projections through a lens centre need 1 / z, x / z, y / z and z per
+  // vertex, as planes (eight neighbours load at once), padded so that a
+  // row's last load stays inside (the padding reads as z = 0).
   const size_t vertices = mesh.vertexCount();
-  projective_.resize(4 * vertices);
+  plane_stride_ = vertices + 16;
+  planes_.assign(4 * plane_stride_, 0.0f);
   for (size_t i = 0; i < vertices; ++i) {
     const float* p = mesh.positions.data() + 3 * i;
     const float iz = 1.0f / (p[2] != 0.0f ? p[2] : 1.0f);
-    projective_[4 * i] = iz;
-    projective_[4 * i + 1] = p[0] * iz;
-    projective_[4 * i + 2] = p[1] * iz;
-    projective_[4 * i + 3] = p[2];
+    planes_[i] = iz;
+    planes_[plane_stride_ + i] = p[0] * iz;
+    planes_[2 * plane_stride_ + i] = p[1] * iz;
+    planes_[3 * plane_stride_ + i] = p[2];
+  }
+  // Kept triangles, two bits per cell, eight cells per group (one group of
+  // padding per row, for the blocks that do not start on a group).
+  kept_groups_ = (cw + 7) / 8 + 1;
+  kept_bits_.assign(static_cast<size_t>(kept_groups_) * ch, 0);
+  for (int y = 0; y < ch; ++y) {
+    for (int x = 0; x < cw; ++x) {
+      const size_t t = 2 * (static_cast<size_t>(y) * cw + x);
+      kept_bits_[static_cast<size_t>(y) * kept_groups_ + x / 8] |=
+          static_cast<uint16_t>((mesh.triangle_kept[t] != 0 ? 1u : 0u) << (2 * (x % 8)) |
+                                (mesh.triangle_kept[t + 1] != 0 ? 2u : 0u) << (2 * (x % 8)));
+    }
   }
   // Level 0: each cell's kept triangles, padded.
   const float* pos = mesh.positions.data();
@@ -718,17 +871,20 @@ void HeightFieldTracer::intersectLens(const LensRays& rays, LensHits& hits) cons
 }
 
 void HeightFieldTracer::intersectLensBaseline(const LensRays& rays, LensHits& hits) const {
-  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
+  rasterLens(levels_, *mesh_, planes_.data(), plane_stride_, kept_bits_.data(), kept_groups_, rays,
+             hits);
 }
 
 #if LENSLET_TRACER_HAS_AVX2
 LENSLET_TARGET_AVX2 void HeightFieldTracer::intersectLensAvx2(const LensRays& rays,
                                                               LensHits& hits) const {
-  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
+  rasterLens(levels_, *mesh_, planes_.data(), plane_stride_, kept_bits_.data(), kept_groups_, rays,
+             hits);
 }
 #else
 void HeightFieldTracer::intersectLensAvx2(const LensRays& rays, LensHits& hits) const {
-  rasterLens(levels_, *mesh_, projective_.data(), rays, hits);
+  rasterLens(levels_, *mesh_, planes_.data(), plane_stride_, kept_bits_.data(), kept_groups_, rays,
+             hits);
 }
 #endif
 

@@ -77,8 +77,13 @@ class HeightFieldTracer : public PacketTracer {
   TracerLoops loops_ = TracerLoops::Baseline;
   const GridMesh* mesh_ = nullptr;
   std::vector<Level> levels_;  // [0] = cells, back() = one box
-  // Per vertex: 1 / z, x / z, y / z and z, for projections through a lens.
-  std::vector<float> projective_;
+  // Per vertex, as four planes of plane_stride_ floats: 1 / z, x / z, y / z
+  // and z, for projections through a lens centre.
+  std::vector<float> planes_;
+  size_t plane_stride_ = 0;
+  // Two bits per cell (its triangles kept), eight cells per uint16.
+  std::vector<uint16_t> kept_bits_;
+  int kept_groups_ = 0;  // per cell row
 };
 
 }  // namespace lenslet
