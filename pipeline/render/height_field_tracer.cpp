@@ -295,9 +295,12 @@ struct Ray1 {
 // Nearer than this to the lens plane (mm), a point's projection through the
 // lens centre is taken as unbounded (the whole lens may see it).
 constexpr float kMinProjectedZ = 0.5f;
-// Pixels (EIA pixel units) added around a projected rectangle: far above the
-// float rounding of rays and projections (about 1e-3 px).
-constexpr float kRectMargin = 0.05f;
+// Pixels (EIA pixel units) added around a projected triangle or box: ten
+// times the float rounding of rays, projections and the 3D test (about
+// 1e-3 px at worst, for points half a millimetre from the lens plane; 1e-4 px
+// at the model's usual depths). Each pixel within the margin costs a 3D test:
+// at 0.05 px, two thirds of those tests missed.
+constexpr float kRectMargin = 0.01f;
 
 // The pyramid is walked down to blocks of 2^kBlockLevel x 2^kBlockLevel
 // cells (eight lanes wide), whose cells are then bounded eight at a time.
@@ -364,12 +367,14 @@ using I8 = int32_t __attribute__((vector_size(32)));
   const I8 t = __builtin_convertvector(v, I8);
   return t - (v > __builtin_convertvector(t, F8));
 }
+// Bit k set where lane k of the mask is true (-1): lane weights summed by
+// halving shuffles (no ISA-specific builtin, so both builds share it).
 [[gnu::always_inline]] inline unsigned bits8(I8 m) {
-  unsigned out = 0;
-  for (int k = 0; k < 8; ++k) {
-    out |= (m[k] != 0 ? 1u : 0u) << k;
-  }
-  return out;
+  I8 v = m & I8{1, 2, 4, 8, 16, 32, 64, 128};
+  v |= __builtin_shufflevector(v, v, 4, 5, 6, 7, 0, 1, 2, 3);
+  v |= __builtin_shufflevector(v, v, 2, 3, 0, 1, 6, 7, 4, 5);
+  v |= __builtin_shufflevector(v, v, 1, 0, 3, 2, 5, 4, 7, 6);
+  return static_cast<unsigned>(v[0]);
 }
 
 // A row of up to 9 vertices projected through the lens centre, as two
@@ -383,7 +388,7 @@ struct VertexRow {
 
 [[gnu::always_inline]] inline void rasterLens(const std::vector<Level>& levels,
                                               const GridMesh& mesh, const float* planes,
-                                              size_t plane_stride, const uint16_t* kept_bits,
+                                              size_t plane_stride, const uint8_t* kept_bits,
                                               int kept_groups, const LensRays& rays,
                                               LensHits& hits) {
   const int lw = rays.width, lh = rays.height;
@@ -509,8 +514,11 @@ struct VertexRow {
       for (int px = r.x0; px <= r.x1; ++px) {
         const float fx = static_cast<float>(px);
         const size_t i = row + static_cast<size_t>(px);
-        if (rays.valid[i] == 0 || ea[0] * fx + eb[0] * fy + ec[0] < 0.0f ||
-            ea[1] * fx + eb[1] * fy + ec[1] < 0.0f || ea[2] * fx + eb[2] * fy + ec[2] < 0.0f) {
+        // One branch: the three edge tests are cheaper than mispredictions.
+        const bool inside = (rays.valid[i] != 0) & (ea[0] * fx + eb[0] * fy + ec[0] >= 0.0f) &
+                            (ea[1] * fx + eb[1] * fy + ec[1] >= 0.0f) &
+                            (ea[2] * fx + eb[2] * fy + ec[2] >= 0.0f);
+        if (!inside) {
           continue;
         }
         const Ray1 ray{rays.org_x[i], rays.org_y[i], rays.org_z[i], rays.dir_x[i],
@@ -618,18 +626,15 @@ struct VertexRow {
       const unsigned bounded_bits = bits8(bounded) & lanes;
       const unsigned hit0 = bits8((r0x0 <= r0x1) & (r0y0 <= r0y1) & bounded);
       const unsigned hit1 = bits8((r1x0 <= r1x1) & (r1y0 <= r1y1) & bounded);
-      // Kept triangles of the row's cells: bit 2i and 2i + 1 for cell i.
-      const int g = x0 >> 3, shift = 2 * (x0 & 7);
-      const size_t kb = static_cast<size_t>(y) * kept_groups + g;
-      const uint32_t kept_row =
-          (static_cast<uint32_t>(kept_bits[kb]) |
-           (shift > 0 ? static_cast<uint32_t>(kept_bits[kb + 1]) << 16 : 0u)) >>
-          shift;
-      unsigned kept0 = 0, kept1 = 0;
-      for (int i = 0; i < nx; ++i) {
-        kept0 |= ((kept_row >> (2 * i)) & 1u) << i;
-        kept1 |= ((kept_row >> (2 * i + 1)) & 1u) << i;
-      }
+      // Kept triangles of the row's cells: bit i for cell i.
+      const size_t kb = static_cast<size_t>(y) * kept_groups + (x0 >> 3);
+      const int shift = x0 & 7;
+      const unsigned kept0 =
+          ((kept_bits[2 * kb] | static_cast<unsigned>(kept_bits[2 * kb + 2]) << 8) >> shift) &
+          lanes;
+      const unsigned kept1 =
+          ((kept_bits[2 * kb + 1] | static_cast<unsigned>(kept_bits[2 * kb + 3]) << 8) >> shift) &
+          lanes;
       for (unsigned m = (kept0 | kept1) & lanes & ~bounded_bits; m != 0; m &= m - 1) {
         unboundedCell(x0 + __builtin_ctz(m), y);
       }
@@ -764,16 +769,17 @@ void HeightFieldTracer::setMesh(const GridMesh& mesh) {
     planes_[2 * plane_stride_ + i] = p[1] * iz;
     planes_[3 * plane_stride_ + i] = p[2];
   }
-  // Kept triangles, two bits per cell, eight cells per group (one group of
-  // padding per row, for the blocks that do not start on a group).
+  // Kept triangles: per group of eight cells, a byte for the first
+  // triangles and one for the second (bit i: cell i of the group), with one
+  // group of padding per row for blocks that do not start on a group.
   kept_groups_ = (cw + 7) / 8 + 1;
-  kept_bits_.assign(static_cast<size_t>(kept_groups_) * ch, 0);
+  kept_bits_.assign(2 * static_cast<size_t>(kept_groups_) * ch, 0);
   for (int y = 0; y < ch; ++y) {
     for (int x = 0; x < cw; ++x) {
       const size_t t = 2 * (static_cast<size_t>(y) * cw + x);
-      kept_bits_[static_cast<size_t>(y) * kept_groups_ + x / 8] |=
-          static_cast<uint16_t>((mesh.triangle_kept[t] != 0 ? 1u : 0u) << (2 * (x % 8)) |
-                                (mesh.triangle_kept[t + 1] != 0 ? 2u : 0u) << (2 * (x % 8)));
+      uint8_t* group = &kept_bits_[2 * (static_cast<size_t>(y) * kept_groups_ + x / 8)];
+      group[0] |= static_cast<uint8_t>((mesh.triangle_kept[t] != 0 ? 1u : 0u) << (x % 8));
+      group[1] |= static_cast<uint8_t>((mesh.triangle_kept[t + 1] != 0 ? 1u : 0u) << (x % 8));
     }
   }
   // Level 0: each cell's kept triangles, padded.

@@ -81,8 +81,9 @@ class HeightFieldTracer : public PacketTracer {
   // and z, for projections through a lens centre.
   std::vector<float> planes_;
   size_t plane_stride_ = 0;
-  // Two bits per cell (its triangles kept), eight cells per uint16.
-  std::vector<uint16_t> kept_bits_;
+  // Which triangles are kept: two bytes (first, second triangles) per
+  // group of eight cells, one bit per cell.
+  std::vector<uint8_t> kept_bits_;
   int kept_groups_ = 0;  // per cell row
 };
 

@@ -13,34 +13,6 @@ namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
-// Slab test of the line o + t d against a box, for t in [t0, t1]; on success
-// [t0, t1] is narrowed to the part inside the box.
-bool lineHitsBox(const Vec3& o, const Vec3& d, const Aabb& box, double& t0, double& t1) {
-  const double os[3] = {o.x, o.y, o.z};
-  const double ds[3] = {d.x, d.y, d.z};
-  const double lo[3] = {box.lo.x, box.lo.y, box.lo.z};
-  const double hi[3] = {box.hi.x, box.hi.y, box.hi.z};
-  for (int a = 0; a < 3; ++a) {
-    if (std::abs(ds[a]) < 1e-12) {
-      if (os[a] < lo[a] || os[a] > hi[a]) {
-        return false;
-      }
-      continue;
-    }
-    double ta = (lo[a] - os[a]) / ds[a];
-    double tb = (hi[a] - os[a]) / ds[a];
-    if (ta > tb) {
-      std::swap(ta, tb);
-    }
-    t0 = std::max(t0, ta);
-    t1 = std::min(t1, tb);
-    if (t0 > t1) {
-      return false;
-    }
-  }
-  return true;
-}
-
 }  // namespace
 
 PolygonEiaRenderer::PolygonEiaRenderer(const DisplayGeometry& display, const RenderSpec& spec)
@@ -143,39 +115,70 @@ void PolygonEiaRenderer::traceLens(LensIndex lens, const PacketTracer& scene, co
   rays.y0 = rows.begin;
   rays.resize(cols.size(), rows.size());
   size_t active = 0;
+  // The pixel centres, lens centre and directions as pixelCenter() and
+  // normalized() compute them (the same bits), inline and without branches
+  // but the rare axis-parallel ray, since this runs for every pixel.
+  const double pitch = display_.pixelPitch();
+  const double half_w = display_.eiaWidth() * 0.5, half_h = display_.eiaHeight() * 0.5;
+  const double gap = display_.gap();
+  const double box_lo[3] = {bounds.lo.x, bounds.lo.y, bounds.lo.z};
+  const double box_hi[3] = {bounds.hi.x, bounds.hi.y, bounds.hi.z};
   for (int y = rows.begin; y < rows.end; ++y) {
     for (int x = cols.begin; x < cols.end; ++x) {
       hits_[static_cast<size_t>(y) * width + x] = PixelHit{};
-      if (!have_scene) {
-        continue;
-      }
-      const size_t i = static_cast<size_t>(y - rows.begin) * static_cast<size_t>(cols.size()) +
-                       static_cast<size_t>(x - cols.begin);
-      const Vec3 q = display_.pixelCenter({x, y});
-      const Vec3 d = normalized(c - q);
-      Vec3 o;
-      Vec3 dir;
+    }
+    if (!have_scene) {
+      continue;
+    }
+    const double ay = c.y - (half_h - y - 0.5) * pitch;
+    const size_t row = static_cast<size_t>(y - rows.begin) * static_cast<size_t>(cols.size());
+    for (int x = cols.begin; x < cols.end; ++x) {
+      const size_t i = row + static_cast<size_t>(x - cols.begin);
+      const double ax = c.x - (x + 0.5 - half_w) * pitch;
+      const double n = std::sqrt(ax * ax + ay * ay + gap * gap);
+      const double d[3] = {ax / n, ay / n, gap / n};
+      double o[3], dir[3];
       if (orthoscopic) {
         // L(t) = c + t d; start where z = front_z and trace back along -d,
         // so the first hit is the surface nearest the viewer.
-        o = c + d * (front_z / d.z);
-        dir = -d;
+        const double s = front_z / d[2];
+        o[0] = c.x + d[0] * s;
+        o[1] = c.y + d[1] * s;
+        o[2] = c.z + d[2] * s;
+        dir[0] = -d[0];
+        dir[1] = -d[1];
+        dir[2] = -d[2];
       } else {
-        o = c;
-        dir = d;
+        o[0] = c.x;
+        o[1] = c.y;
+        o[2] = c.z;
+        dir[0] = d[0];
+        dir[1] = d[1];
+        dir[2] = d[2];
       }
       // Rays that cannot reach the model's bounds are not traced at all.
       double t_in = 0.0, t_out = 1e30;
-      if (!lineHitsBox(o, dir, bounds, t_in, t_out)) {
+      bool inside = true;
+      for (int k = 0; k < 3; ++k) {
+        if (std::abs(dir[k]) < 1e-12) {
+          inside = inside && o[k] >= box_lo[k] && o[k] <= box_hi[k];
+          continue;
+        }
+        const double inv = 1.0 / dir[k];
+        const double ta = (box_lo[k] - o[k]) * inv, tb = (box_hi[k] - o[k]) * inv;
+        t_in = std::max(t_in, std::min(ta, tb));
+        t_out = std::min(t_out, std::max(ta, tb));
+      }
+      if (!inside || t_in > t_out) {
         continue;
       }
       rays.valid[i] = -1;
-      rays.org_x[i] = static_cast<float>(o.x);
-      rays.org_y[i] = static_cast<float>(o.y);
-      rays.org_z[i] = static_cast<float>(o.z);
-      rays.dir_x[i] = static_cast<float>(dir.x);
-      rays.dir_y[i] = static_cast<float>(dir.y);
-      rays.dir_z[i] = static_cast<float>(dir.z);
+      rays.org_x[i] = static_cast<float>(o[0]);
+      rays.org_y[i] = static_cast<float>(o[1]);
+      rays.org_z[i] = static_cast<float>(o[2]);
+      rays.dir_x[i] = static_cast<float>(dir[0]);
+      rays.dir_y[i] = static_cast<float>(dir[1]);
+      rays.dir_z[i] = static_cast<float>(dir[2]);
       // Only the stretch inside the model's box can hit (1 mm of slack
       // for float rounding); a short segment lets Embree cull more nodes.
       rays.tnear[i] = static_cast<float>(std::max(0.0, t_in - 1.0));

@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
+#include <unistd.h>
 
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
@@ -37,9 +39,30 @@ struct BenchOptions {
   bool embree_isas = false;    // also time Embree under every kernel family of this CPU
 };
 
-// A lens array over the whole 3840 x 2160 panel at 5 mm pitch (issue 12).
-constexpr int kFullPanelLensesX = 138;
-constexpr int kFullPanelLensesY = 78;
+// The largest 5 mm lens array on the 3840 x 2160 panel of 0.1796 mm pixels
+// (689.7 x 387.9 mm): 137 x 77 lenses, a 3815 x 2144 px EIA at the exact
+// pitch ratio. 138 x 78 (issue 12's figure) would need 3843 x 2172 px and
+// does not fit.
+constexpr int kFullPanelLensesX = 137;
+constexpr int kFullPanelLensesY = 77;
+
+// Threads of this process (the pool's, Embree's TBB workers, the caller).
+int threadCount() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& entry :
+       std::filesystem::directory_iterator("/proc/self/task")) {
+    ++n;
+  }
+  return n;
+}
+
+// Resident memory of this process now, in kB (0 if /proc is not readable).
+long residentKb() {
+  std::ifstream in("/proc/self/statm");
+  long pages = 0, resident = 0;
+  in >> pages >> resident;
+  return resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
 
 std::string describeDirs(ShippedKind kind) {
   std::string out;
@@ -134,6 +157,8 @@ int runBench(const BenchOptions& o) {
     std::unique_ptr<FrameRenderer> renderer;
     std::map<std::string, std::vector<double>> stages;
     cv::Mat eia;
+    long rss_min_kb = 0, rss_max_kb = 0;  // over the timed frames
+    int threads = 0;                      // after the timed frames
   };
   auto makeRuns = [&](const DisplaySpec& display) {
     std::array<TracerRun, 2> runs;
@@ -159,6 +184,10 @@ int runBench(const BenchOptions& o) {
         run.stages["ray_pass"].push_back(r.timings.trace_ms);
         run.stages["shading"].push_back(r.timings.shade_ms);
         run.stages["frame"].push_back(r.timings.total_ms);
+        const long rss = residentKb();
+        run.rss_min_kb = run.rss_min_kb == 0 ? rss : std::min(run.rss_min_kb, rss);
+        run.rss_max_kb = std::max(run.rss_max_kb, rss);
+        run.threads = std::max(run.threads, threadCount());
       }
     }
   };
@@ -240,11 +269,12 @@ int runBench(const BenchOptions& o) {
     for (TracerRun& run : rs) {
       fmt::print(
           "{}tracer={} frames={} mesh_ms={:.2f} build_ms={:.2f} ray_pass_ms={:.2f} "
-          "shading_ms={:.2f} frame_ms={:.2f} eia={}x{} checksum={:016x}\n",
+          "shading_ms={:.2f} frame_ms={:.2f} eia={}x{} checksum={:016x} threads={} "
+          "rss_kb_min={} rss_kb_max={}\n",
           what, tracerName(run.tracer), frames, median(run.stages["mesh"]),
           median(run.stages["build"]), median(run.stages["ray_pass"]),
           median(run.stages["shading"]), median(run.stages["frame"]), run.eia.cols, run.eia.rows,
-          checksum(run.eia));
+          checksum(run.eia), run.threads, run.rss_min_kb, run.rss_max_kb);
     }
     fmt::print("{}ratio tracer_vs_embree ray_pass={:.3f} frame={:.3f}\n", what,
                median(rs[1].stages["ray_pass"]) / median(rs[0].stages["ray_pass"]),
@@ -311,7 +341,7 @@ Runner addBenchCommand(CLI::App& app) {
   sub->add_flag("--embree-isas", o->embree_isas,
                 "Also time Embree under every kernel family this CPU offers, as ratios to auto");
   sub->add_option("--full-panel-frames", o->full_panel_frames,
-                  "Frames to time for the full-panel (138 x 78 lenses) EIA, per tracer; "
+                  "Frames to time for the full-panel (137 x 77 lenses) EIA, per tracer; "
                   "0 skips it; default: a third of --frames")
       ->check(CLI::Range(0, 1000));
   return [o] { return runBench(*o); };
