@@ -393,7 +393,6 @@ struct VertexRow {
                                               LensHits& hits) {
   const int lw = rays.width, lh = rays.height;
   const size_t n = static_cast<size_t>(lw) * static_cast<size_t>(lh);
-  hits.resize(n);
   // The rectangle of pixels that have a ray at all (lens-local).
   PixelRect live{lw, lh, -1, -1};
   for (int y = 0; y < lh; ++y) {
@@ -407,8 +406,14 @@ struct VertexRow {
     }
   }
   if (live.empty()) {
+    hits.resize(n);
     return;
   }
+  // Every entry is written below (the last loop fills the pixels not hit).
+  hits.t.resize(n);
+  hits.prim.resize(n);
+  hits.u.resize(n);
+  hits.v.resize(n);
   // hits.t holds the ray's tfar until it is hit, then the closest hit.
   thread_local std::vector<uint8_t> hit;
   hit.assign(n, 0);
