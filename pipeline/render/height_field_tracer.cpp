@@ -377,6 +377,26 @@ using I8 = int32_t __attribute__((vector_size(32)));
   return static_cast<unsigned>(v[0]);
 }
 
+// Whether pixel (px, py) passes testPixels' 2D prefilter for the projected
+// triangle (a, b, c), per lane: within kRectMargin of it, or a triangle too
+// thin for the prefilter. The same operations in the same order as there.
+[[gnu::always_inline]] inline I8 insideEdges(F8 ax, F8 ay, F8 bx, F8 by, F8 cx, F8 cy, I8 px,
+                                             I8 py) {
+  const F8 area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+  const I8 thin = ~(vmax(area, -area) > 1e-3f);
+  const F8 s = area > 0.0f ? splat(1.0f) : splat(-1.0f);
+  const F8 fx = __builtin_convertvector(px, F8), fy = __builtin_convertvector(py, F8);
+  const F8 vx[3] = {ax, bx, cx}, vy[3] = {ay, by, cy};
+  I8 in = ~I8{};
+  for (int i = 0; i < 3; ++i) {
+    const F8 dx = vx[(i + 1) % 3] - vx[i], dy = vy[(i + 1) % 3] - vy[i];
+    const F8 ea = -s * dy, eb = s * dx;
+    const F8 ec = s * (dy * vx[i] - dx * vy[i]) + kRectMargin * (vmax(dx, -dx) + vmax(dy, -dy));
+    in &= ea * fx + eb * fy + ec >= 0.0f;
+  }
+  return thin | in;
+}
+
 // A row of up to 9 vertices projected through the lens centre, as two
 // overlapping vectors: lane i holds vertex i (suffix 0) and vertex i + 1
 // (suffix 1) of the row.
@@ -629,8 +649,17 @@ struct VertexRow {
       std::memcpy(rect[1][2], &r1x1, 32);
       std::memcpy(rect[1][3], &r1y1, 32);
       const unsigned bounded_bits = bits8(bounded) & lanes;
-      const unsigned hit0 = bits8((r0x0 <= r0x1) & (r0y0 <= r0y1) & bounded);
-      const unsigned hit1 = bits8((r1x0 <= r1x1) & (r1y0 <= r1y1) & bounded);
+      // Most rectangles hold one pixel: test it against the triangle's
+      // edges here, eight lanes at once, with testPixels' arithmetic (the
+      // same bits), so that testPixels only sees the triangles it may hit.
+      const I8 single0 = (r0x0 == r0x1) & (r0y0 == r0y1);
+      const I8 single1 = (r1x0 == r1x1) & (r1y0 == r1y1);
+      const unsigned hit0 =
+          bits8((r0x0 <= r0x1) & (r0y0 <= r0y1) & bounded &
+                (~single0 | insideEdges(a.qx0, a.qy0, a.qx1, a.qy1, b.qx0, b.qy0, r0x0, r0y0)));
+      const unsigned hit1 =
+          bits8((r1x0 <= r1x1) & (r1y0 <= r1y1) & bounded &
+                (~single1 | insideEdges(a.qx1, a.qy1, b.qx1, b.qy1, b.qx0, b.qy0, r1x0, r1y0)));
       // Kept triangles of the row's cells: bit i for cell i.
       const size_t kb = static_cast<size_t>(y) * kept_groups + (x0 >> 3);
       const int shift = x0 & 7;
