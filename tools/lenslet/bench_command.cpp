@@ -41,7 +41,7 @@ struct BenchOptions {
 
 // The largest 5 mm lens array on the 3840 x 2160 panel of 0.1796 mm pixels
 // (689.7 x 387.9 mm): 137 x 77 lenses, a 3815 x 2144 px EIA at the exact
-// pitch ratio. 138 x 78 (issue 12's figure) would need 3843 x 2172 px and
+// pitch ratio. 138 x 78 (issue 12's figure) would need 3842 x 2172 px and
 // does not fit.
 constexpr int kFullPanelLensesX = 137;
 constexpr int kFullPanelLensesY = 77;
