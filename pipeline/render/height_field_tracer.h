@@ -12,10 +12,12 @@
 //   centre c, so a box or triangle can be projected through c onto the
 //   panel, and only the pixels inside that projection's bounding rectangle
 //   (with a margin for float rounding) can hit it. The pyramid is walked
-//   once per lens, each block culled against the lens's pixels, and each
-//   kept triangle of a reached cell is tested against the few pixels under
-//   its projection, with the same ray-triangle test as the packets. Rays
-//   that miss everything cost nothing. This is what the renderer uses.
+//   once per lens down to blocks of 8 x 8 cells, each box culled against
+//   the lens's pixels; a reached block's rows of 8 cells are projected and
+//   bounded in vector lanes, and each kept triangle whose rectangle holds a
+//   pixel is tested against the few pixels under its projection, with the
+//   same ray-triangle test as the packets. Rays that miss everything cost
+//   nothing. This is what the renderer uses.
 //
 // Same answers as RayScene on the same mesh: the same grid triangles (a
 // triangle the mesh does not keep is never tested, as Embree's filter
@@ -24,9 +26,10 @@
 // from that edge's two vertices only, so a ray cannot slip between two
 // triangles that share an edge.
 //
-// The loops are compiled twice, for baseline x86-64 (SSE2) and for AVX2,
-// and the constructor picks one from the CPU's features (as the Kinect v2
-// depth decoder does). Both give bit-identical results: no FMA contraction.
+// The loops are compiled twice, for baseline x86-64 (SSE2: the 8-lane
+// vectors run as pairs) and for AVX2, and the constructor picks one from the
+// CPU's features (as the Kinect v2 depth decoder does); TracerLoops picks
+// one explicitly, for tests. Both give bit-identical results: no FMA.
 
 #include <cstdint>
 #include <vector>
