@@ -80,7 +80,9 @@ V4l2Counts V4l2Camera::counts() const {
 void V4l2Camera::publishCounts() {
   const PairingCounts& p = pairer_.counts();
   const std::lock_guard lock(counts_mutex_);
-  counts_ = V4l2Counts{p.paired, p.unpaired_depth, p.unpaired_color, corrupt_, attempts_};
+  counts_ =
+      V4l2Counts{p.paired, p.unpaired_depth, p.unpaired_color,
+                 corrupt_, attempts_,        depth_stream_.skipped() + color_stream_.skipped()};
 }
 
 Status V4l2Camera::startStreams() {
@@ -122,55 +124,79 @@ void V4l2Camera::stopDevice() {
   stopStreams();
 }
 
-Status V4l2Camera::drain(V4l2Stream& stream, bool depth, bool poll_error) {
-  bool any = false;
-  for (;;) {
-    Result<bool> got = stream.dequeueOne([&](const DequeuedBuffer& buffer, const uint8_t* data) {
-      if (buffer.error) {
-        ++corrupt_;
-        return;
-      }
-      Result<cv::Mat> image = depth ? depthToMillimetres(data, buffer.bytesused, stream.format(),
-                                                         options_.depth_scale_mm)
-                                    : colorToBgr(data, buffer.bytesused, stream.format());
-      if (!image) {
-        ++corrupt_;
-        return;
-      }
-      // Only a CLOCK_MONOTONIC timestamp is a capture time on our clock; a
-      // copied or unknown one (a loopback, some drivers) is replaced by
-      // the dequeue time, so that depth and colour pair by arrival.
-      int64_t timestamp_ns = buffer.timestamp_ns;
-      if (buffer.clock != TimestampClock::Monotonic) {
-        timestamp_ns = clock().nowNs();
-        if (!clock_warned_[depth ? 0 : 1]) {
-          clock_warned_[depth ? 0 : 1] = true;
-          std::fprintf(stderr,
-                       "<4>v4l2: %s node: buffer timestamps are %s, not CLOCK_MONOTONIC; frames "
-                       "are stamped when dequeued\n",
-                       depth ? "depth" : "colour",
-                       buffer.clock == TimestampClock::Copy ? "copied" : "of an unknown clock");
-        }
-      }
-      CapturedImage captured{std::move(image).value(), timestamp_ns, buffer.sequence};
-      if (depth) {
-        pairer_.addDepth(std::move(captured));
-      } else {
-        pairer_.addColor(std::move(captured));
-      }
-    });
-    if (!got) {
-      return got.error();
-    }
-    if (!*got) {
-      break;
-    }
-    any = true;
+Result<std::optional<V4l2Stream::Held>> V4l2Camera::take(V4l2Stream& stream, short revents) {
+  const short failed = POLLERR | POLLHUP | POLLNVAL;
+  if ((revents & (POLLIN | failed)) == 0) {
+    return std::optional<V4l2Stream::Held>{};
   }
-  if (poll_error && !any) {
+  Result<std::optional<V4l2Stream::Held>> held = stream.takeNewest();
+  if (held && !held->has_value() && (revents & failed) != 0) {
     return Error::device(stream.path() + ": poll: the node reports an error");
   }
-  return Ok{};
+  return held;
+}
+
+void V4l2Camera::convert(const V4l2Stream& stream, const V4l2Stream::Held& held, bool depth) {
+  const DequeuedBuffer& buffer = held.buffer;
+  if (buffer.error) {
+    ++corrupt_;
+    return;
+  }
+  Result<cv::Mat> image = depth ? depthToMillimetres(held.data, buffer.bytesused, stream.format(),
+                                                     options_.depth_scale_mm)
+                                : colorToBgr(held.data, buffer.bytesused, stream.format());
+  if (!image) {
+    ++corrupt_;
+    return;
+  }
+  // Only a CLOCK_MONOTONIC timestamp is a capture time on our clock; a
+  // copied or unknown one (a loopback, some drivers) is replaced by the
+  // dequeue time, so that depth and colour pair by arrival.
+  int64_t timestamp_ns = buffer.timestamp_ns;
+  if (buffer.clock != TimestampClock::Monotonic) {
+    timestamp_ns = clock().nowNs();
+    if (!clock_warned_[depth ? 0 : 1]) {
+      clock_warned_[depth ? 0 : 1] = true;
+      std::fprintf(stderr,
+                   "<4>v4l2: %s node: buffer timestamps are %s, not CLOCK_MONOTONIC; frames "
+                   "are stamped when dequeued\n",
+                   depth ? "depth" : "colour",
+                   buffer.clock == TimestampClock::Copy ? "copied" : "of an unknown clock");
+    }
+  }
+  CapturedImage captured{std::move(image).value(), timestamp_ns, buffer.sequence};
+  if (depth) {
+    pairer_.addDepth(std::move(captured));
+  } else {
+    pairer_.addColor(std::move(captured));
+  }
+}
+
+Status V4l2Camera::serve(short depth_revents, short color_revents) {
+  // Both nodes' newest buffers are taken before either is converted: a
+  // conversion that outlasts a frame period (a loaded CPU) must not make
+  // the other node's buffer a period or more younger than this one, or
+  // the two would never pair.
+  Result<std::optional<V4l2Stream::Held>> depth = take(depth_stream_, depth_revents);
+  if (!depth) {
+    return depth.error();
+  }
+  Result<std::optional<V4l2Stream::Held>> color = take(color_stream_, color_revents);
+  if (!color) {
+    return color.error();
+  }
+  Status status = Ok{};
+  if (depth->has_value()) {
+    convert(depth_stream_, **depth, true);
+    status = depth_stream_.release(**depth);
+  }
+  if (color->has_value()) {
+    convert(color_stream_, **color, false);
+    if (Status released = color_stream_.release(**color); status && !released) {
+      status = released;
+    }
+  }
+  return status;
 }
 
 void V4l2Camera::deliverPairs() {
@@ -220,12 +246,8 @@ void V4l2Camera::run(const std::stop_token& stop, std::unique_ptr<Clock::Waiter>
     if (stop.stop_requested()) {
       return;
     }
-    const short failed = POLLERR | POLLHUP | POLLNVAL;
-    if (status && (fds[0].revents & (POLLIN | failed)) != 0) {
-      status = drain(depth_stream_, true, (fds[0].revents & failed) != 0);
-    }
-    if (status && (fds[1].revents & (POLLIN | failed)) != 0) {
-      status = drain(color_stream_, false, (fds[1].revents & failed) != 0);
+    if (status) {
+      status = serve(fds[0].revents, fds[1].revents);
     }
     if (!status) {
       stopStreams();

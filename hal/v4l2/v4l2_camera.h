@@ -5,8 +5,10 @@
 //
 // Each node is negotiated at start() (a node that does not offer the
 // configured format and size is refused with the list of what it offers),
-// then streams into 4 mmap buffers. One thread polls both nodes; every
-// dequeued buffer is converted and queued again at once. Depth and colour
+// then streams into 4 mmap buffers. One thread polls both nodes and takes
+// the newest ready buffer of each (older ready ones go back to the driver
+// unread: a slow reader keeps up with the present and serves both nodes),
+// converts them and queues them again. Depth and colour
 // images are paired by buffer timestamp (frame_pairer.h): a pair becomes one
 // RgbdFrame stamped with the depth buffer's timestamp and sequence, with the
 // camera model of the camera file. Unpaired images are dropped and counted
@@ -69,6 +71,7 @@ struct V4l2Counts {
   uint64_t unpaired_color = 0;
   uint64_t corrupt = 0;  // buffers flagged as erroneous, too short, or undecodable
   uint64_t reconnect_attempts = 0;
+  uint64_t skipped = 0;  // ready buffers let go unread for a newer one (a slow reader)
 };
 
 class V4l2Camera final : public DepthCamera {
@@ -92,8 +95,13 @@ class V4l2Camera final : public DepthCamera {
 
  private:
   void run(const std::stop_token& stop, std::unique_ptr<Clock::Waiter> waiter);
-  // Dequeues what is ready on one node; an Error when the node failed.
-  Status drain(V4l2Stream& stream, bool depth, bool poll_error);
+  // Takes both nodes' newest ready buffers, converts them into the pairer
+  // and queues them again; an Error when a node failed.
+  Status serve(short depth_revents, short color_revents);
+  // The newest buffer of a node poll() reported on; an Error for POLLERR
+  // with nothing to dequeue.
+  static Result<std::optional<V4l2Stream::Held>> take(V4l2Stream& stream, short revents);
+  void convert(const V4l2Stream& stream, const V4l2Stream::Held& held, bool depth);
   Status startStreams();
   void stopStreams();
   // Reopens with backoff; false when asked to stop first.

@@ -90,30 +90,43 @@ void V4l2Stream::stop() {
   device_.close();
 }
 
-Result<bool> V4l2Stream::dequeueOne(const Consumer& use) {
-  Result<std::optional<DequeuedBuffer>> got = device_.dequeueBuffer();
-  if (!got) {
-    return got.error();
+Result<std::optional<V4l2Stream::Held>> V4l2Stream::takeNewest() {
+  std::optional<Held> newest;
+  for (size_t taken = 0; taken < buffers_.size(); ++taken) {
+    Result<std::optional<DequeuedBuffer>> got = device_.dequeueBuffer();
+    if (!got) {
+      if (newest) {
+        (void)release(*newest);
+      }
+      return got.error();
+    }
+    if (!got->has_value()) {
+      break;
+    }
+    const DequeuedBuffer& buffer = **got;
+    if (buffer.index >= buffers_.size()) {
+      return Error::device(device_.path() + ": VIDIOC_DQBUF: buffer index " +
+                           std::to_string(buffer.index) + " out of " +
+                           std::to_string(buffers_.size()));
+    }
+    if (newest) {
+      ++skipped_;
+      if (Status queued = release(*newest); !queued) {
+        return queued.error();
+      }
+    }
+    const Mapped& mapped = buffers_[buffer.index];
+    Held held{buffer, mapped.data};
+    if (held.buffer.bytesused > mapped.length) {
+      held.buffer.bytesused = mapped.length;  // never read past the mapping
+    }
+    newest = held;
   }
-  if (!got->has_value()) {
-    return false;
-  }
-  const DequeuedBuffer& buffer = **got;
-  if (buffer.index >= buffers_.size()) {
-    return Error::device(device_.path() + ": VIDIOC_DQBUF: buffer index " +
-                         std::to_string(buffer.index) + " out of " +
-                         std::to_string(buffers_.size()));
-  }
-  const Mapped& mapped = buffers_[buffer.index];
-  DequeuedBuffer clamped = buffer;
-  if (clamped.bytesused > mapped.length) {
-    clamped.bytesused = mapped.length;  // never read past the mapping
-  }
-  use(clamped, mapped.data);
-  if (Status queued = device_.queueBuffer(buffer.index); !queued) {
-    return queued.error();
-  }
-  return true;
+  return newest;
+}
+
+Status V4l2Stream::release(const Held& held) {
+  return device_.queueBuffer(held.buffer.index);
 }
 
 }  // namespace lenslet::hal::v4l2

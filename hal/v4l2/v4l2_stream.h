@@ -1,14 +1,15 @@
 #pragma once
 // One node streaming into mmap buffers: negotiate, request and map the
-// buffers, queue them all, stream; each dequeued buffer is handed to the
-// caller and queued again at once, so the driver never runs dry because of
-// us. stop() undoes everything and closes the node, so that start() can
-// reopen it after the device came back.
+// buffers, queue them all, stream. takeNewest() hands the caller the newest
+// ready buffer and queues the older ready ones again unread, so that a
+// reader slower than the driver (a loaded CPU, an emulator) neither falls
+// further behind nor loops on one node for ever; the caller queues the one
+// it holds again with release(). stop() undoes everything and closes the
+// node, so that start() can reopen it after the device came back.
 //
 // Threads: one owner at a time (see v4l2_device.h).
 
 #include <cstdint>
-#include <functional>
 #include <optional>
 #include <vector>
 
@@ -39,11 +40,22 @@ class V4l2Stream {
   const PixFormat& format() const { return format_; }
   uint32_t bufferCount() const { return static_cast<uint32_t>(buffers_.size()); }
 
-  using Consumer = std::function<void(const DequeuedBuffer& buffer, const uint8_t* data)>;
+  // A dequeued buffer: the driver leaves `data` alone until release().
+  struct Held {
+    DequeuedBuffer buffer;  // bytesused clamped to the mapping
+    const uint8_t* data = nullptr;
+  };
 
-  // Dequeues one ready buffer, passes it to `use`, and queues it again.
-  // false: no buffer was ready. An Error: the node failed (gone, or broken).
-  Result<bool> dequeueOne(const Consumer& use);
+  // Dequeues the ready buffers (at most bufferCount(), so that a driver
+  // refilling as fast as we queue cannot keep us here), queues all but the
+  // newest again unread (skipped()), and returns the newest. nullopt: none
+  // was ready. An Error: the node failed (gone, or broken).
+  Result<std::optional<Held>> takeNewest();
+  // Queues a buffer from takeNewest() again.
+  Status release(const Held& held);
+  // Ready buffers queued again unread (over every start()): frames a slow
+  // reader let go in favour of newer ones.
+  uint64_t skipped() const { return skipped_; }
 
  private:
   struct Mapped {
@@ -56,6 +68,7 @@ class V4l2Stream {
   PixFormat format_;
   std::vector<Mapped> buffers_;
   bool streaming_ = false;
+  uint64_t skipped_ = 0;
 };
 
 }  // namespace lenslet::hal::v4l2

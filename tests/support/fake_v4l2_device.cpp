@@ -43,6 +43,27 @@ void FakeV4l2Device::updateReadableLocked() {
 bool FakeV4l2Device::pushFrame(const std::vector<uint8_t>& bytes, int64_t timestamp_ns, bool error,
                                hal::v4l2::TimestampClock clock) {
   const std::lock_guard lock(mutex_);
+  return pushFrameLocked(bytes, timestamp_ns, error, clock);
+}
+
+void FakeV4l2Device::refillOnQueue(std::vector<uint8_t> bytes, int64_t first_ns, int64_t step_ns) {
+  const std::lock_guard lock(mutex_);
+  refill_ = Refill{std::move(bytes), first_ns, step_ns};
+  refillLocked();
+}
+
+void FakeV4l2Device::refillLocked() {
+  if (!refill_) {
+    return;
+  }
+  while (streaming_ && !gone_ && !queued_.empty()) {
+    pushFrameLocked(refill_->bytes, refill_->next_ns, false, hal::v4l2::TimestampClock::Monotonic);
+    refill_->next_ns += refill_->step_ns;
+  }
+}
+
+bool FakeV4l2Device::pushFrameLocked(const std::vector<uint8_t>& bytes, int64_t timestamp_ns,
+                                     bool error, hal::v4l2::TimestampClock clock) {
   const uint32_t sequence = sequence_++;
   if (!streaming_ || gone_ || queued_.empty()) {
     return false;
@@ -287,6 +308,7 @@ Status FakeV4l2Device::queueBuffer(uint32_t index) {
     b.was_dequeued = false;
   }
   queued_.push_back(index);
+  refillLocked();
   return Ok{};
 }
 
@@ -314,6 +336,7 @@ Status FakeV4l2Device::streamOn() {
   }
   streaming_ = true;
   sequence_ = 0;
+  refillLocked();
   return Ok{};
 }
 

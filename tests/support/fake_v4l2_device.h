@@ -39,6 +39,10 @@ class FakeV4l2Device final : public hal::v4l2::V4l2Device {
   // or the node is not streaming.
   bool pushFrame(const std::vector<uint8_t>& bytes, int64_t timestamp_ns, bool error = false,
                  hal::v4l2::TimestampClock clock = hal::v4l2::TimestampClock::Monotonic);
+  // A driver faster than its reader: from now on every buffer queued while
+  // streaming (and every queued one at STREAMON) is filled at once with
+  // `bytes`, stamped first_ns, first_ns + step_ns, ... on CLOCK_MONOTONIC.
+  void refillOnQueue(std::vector<uint8_t> bytes, int64_t first_ns, int64_t step_ns);
   // S_PARM: refused as unsupported (no V4L2_CAP_TIMEPERFRAME), or granting
   // `granted_fps` instead of the rate asked for.
   void refuseFrameRate();
@@ -89,6 +93,9 @@ class FakeV4l2Device final : public hal::v4l2::V4l2Device {
   };
 
   Error failure(const char* ioctl, int err) const;
+  bool pushFrameLocked(const std::vector<uint8_t>& bytes, int64_t timestamp_ns, bool error,
+                       hal::v4l2::TimestampClock clock);
+  void refillLocked();
   void updateReadableLocked();
 
   const std::string path_;
@@ -112,6 +119,12 @@ class FakeV4l2Device final : public hal::v4l2::V4l2Device {
   uint32_t sequence_ = 0;
   uint64_t dequeued_total_ = 0;
   uint64_t requeued_total_ = 0;
+  struct Refill {
+    std::vector<uint8_t> bytes;
+    int64_t next_ns = 0;
+    int64_t step_ns = 0;
+  };
+  std::optional<Refill> refill_;
 };
 
 }  // namespace lenslet::test

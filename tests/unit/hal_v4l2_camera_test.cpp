@@ -170,6 +170,14 @@ void pushPair(Rig& rig, Seen& seen, int64_t t_ns, uint16_t depth, uint8_t y) {
       << "no frame for t = " << t_ns;
 }
 
+// Until the camera's thread has dequeued every frame pushed so far: frames
+// pushed one at a time are each taken (not skipped for a newer one).
+void waitTaken(Rig& rig, Seen& seen) {
+  ASSERT_TRUE(waitUntil(*rig.camera, seen, [&] {
+    return rig.depth->filledNow() == 0 && rig.color->filledNow() == 0;
+  })) << "a pushed frame was not dequeued";
+}
+
 // --- pixels ---------------------------------------------------------------
 
 TEST(HalV4l2Pixels, Z16IsMillimetresTimesScaleAndSkipsRowPadding) {
@@ -361,6 +369,56 @@ TEST(HalV4l2Camera, EveryDequeuedBufferIsQueuedAgain) {
   EXPECT_FALSE(rig.color->isOpen());
 }
 
+TEST(HalV4l2Stream, TakeNewestGivesTheNewestAndQueuesTheOlderOnesAgainUnread) {
+  auto node = depthNode();
+  V4l2Stream stream(*node, FormatRequest{"depth", kPixZ16, kW, kH, 30.0});
+  ASSERT_TRUE(stream.start().ok());
+  const PixFormat format = *node->currentFormat();
+  for (uint16_t k = 1; k <= 3; ++k) {
+    ASSERT_TRUE(node->pushFrame(depthBytes(format, k), k * 10 * kNsPerMs));
+  }
+  Result<std::optional<V4l2Stream::Held>> held = stream.takeNewest();
+  ASSERT_TRUE(held.ok()) << held.error().message;
+  ASSERT_TRUE(held->has_value());
+  EXPECT_EQ((*held)->buffer.timestamp_ns, 30 * kNsPerMs);
+  EXPECT_EQ((*held)->buffer.sequence, 2u);
+  EXPECT_EQ((*held)->data[0], 3);  // the third frame's bytes, still in place
+  EXPECT_EQ(stream.skipped(), 2u);
+  EXPECT_EQ(node->queuedNow(), 3u);  // the never-filled one and the two older
+  EXPECT_EQ(node->filledNow(), 0u);
+  ASSERT_TRUE(stream.release(**held).ok());
+  EXPECT_EQ(node->queuedNow(), 4u);
+  Result<std::optional<V4l2Stream::Held>> none = stream.takeNewest();
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+}
+
+TEST(HalV4l2Camera, ADriverFasterThanTheReaderDoesNotStarveTheOtherNode) {
+  // Every buffer queued is filled again at once, on both nodes (a CPU too
+  // slow for the camera, as under an emulator): reading one node until it
+  // runs dry would never end. Both are served, their newest buffers taken
+  // in the same round, so they pair.
+  Rig rig;
+  PixFormat format = packed(kPixZ16, kW, kH, 2);  // as the fake will set it, before start()
+  format.bytesperline += 8;
+  rig.depth->refillOnQueue(depthBytes(format, 1234), 0, kNsPerMs);
+  rig.color->refillOnQueue(yuyvBytes(format, 128, 128, 128), 0, kNsPerMs);
+  ASSERT_TRUE(rig.camera->start().ok());
+  Seen seen;
+  ASSERT_TRUE(waitUntil(*rig.camera, seen, [&] { return seen.frames.size() >= 3; }))
+      << "frames: " << seen.frames.size();
+  rig.camera->stop();
+  // Each round takes the newest of the four ready buffers of each node:
+  // 3, 7, 11, ... ms on both (the consumer may see only some of them).
+  for (const RgbdFrame& frame : seen.frames) {
+    EXPECT_EQ(frame.timestamp_ns % (4 * kNsPerMs), 3 * kNsPerMs) << frame.timestamp_ns;
+    EXPECT_FLOAT_EQ(frame.depth_mm.at<float>(0, 0), 1234.0f);
+  }
+  const V4l2Counts counts = rig.camera->counts();
+  EXPECT_EQ(counts.unpaired_depth + counts.unpaired_color, 0u);
+  EXPECT_GE(counts.skipped, 2 * 3 * seen.frames.size());  // three older buffers a node a round
+}
+
 TEST(HalV4l2Camera, FrameCarriesDepthInMillimetresBgrColourAndTheModel) {
   V4l2CameraOptions o = smallOptions();
   o.depth.pixelformat = kPixY16;
@@ -411,6 +469,7 @@ TEST(HalV4l2Camera, UnpairedDepthIsDroppedAndCounted) {
   ASSERT_TRUE(rig.depth->pushFrame(depthBytes(*rig.depth->currentFormat(), 600), 200 * kNsPerMs));
   ASSERT_TRUE(
       rig.color->pushFrame(yuyvBytes(*rig.color->currentFormat(), 128, 128, 128), 260 * kNsPerMs));
+  waitTaken(rig, seen);
   ASSERT_TRUE(rig.depth->pushFrame(depthBytes(*rig.depth->currentFormat(), 700), 262 * kNsPerMs));
   ASSERT_TRUE(waitUntil(*rig.camera, seen, [&] { return seen.frames.size() == 2; }));
   EXPECT_EQ(seen.log, (std::vector<std::string>{"streaming", "F0", "F2"}));
@@ -432,7 +491,9 @@ TEST(HalV4l2Camera, BuffersTheDriverFlagsAsErroneousAreDroppedAndCounted) {
   Seen seen;
   ASSERT_TRUE(rig.depth->pushFrame(depthBytes(*rig.depth->currentFormat(), 800), 40 * kNsPerMs,
                                    /*error=*/true));
+  waitTaken(rig, seen);
   ASSERT_TRUE(rig.depth->pushFrame({1, 2, 3}, 45 * kNsPerMs));  // far too short
+  waitTaken(rig, seen);
   pushPair(rig, seen, 50 * kNsPerMs, 900, 128);
   EXPECT_EQ(seen.frames.size(), 1u);
   EXPECT_FLOAT_EQ(seen.frames[0].depth_mm.at<float>(0, 0), 900.0f);

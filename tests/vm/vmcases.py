@@ -516,6 +516,8 @@ def prepare_v4l2(ctx):
     write(os.path.join(guest, "v4l2cam.toml"), model)
     feeder = os.path.join(guest, "v4l2feed")
     run(["gcc", "-static", "-O2", "-o", feeder, os.path.join(HERE_GUEST, "v4l2feed.c")])
+    run(["gcc", "-static", "-O2", "-o", os.path.join(guest, "v4l2grab"),
+         os.path.join(HERE_GUEST, "v4l2grab.c")])
     write(os.path.join(guest, "v4l2.toml"), unit_config(camera="v4l2", buttons="sim", extra=(
         '[camera.v4l2]\ndepth_device = "/dev/video0"\ncolor_device = "/dev/video2"\n'
         'depth_format = "Y16"\ncolor_format = "YUYV"\ndepth_width = %d\ndepth_height = %d\n'
@@ -532,10 +534,6 @@ def prepare_v4l2(ctx):
 
 def case_v4l2(ctx, out):
     """lensletd with the v4l2 camera on two vivid instances looping our frames."""
-    if "v4l2" not in ctx.args.cases:
-        raise Skip("not passing yet, so run only when named (scripts/vm-test.sh v4l2): both vivid "
-                   "nodes stream and S_PARM grants 59.94 fps, but lensletd receives no frame "
-                   "(0 received, camera stalled); see docs/vm-tier.md")
     eia = read_png(os.path.join(ctx.data, "v4l2", "offline-eia.png"))
     x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2
 

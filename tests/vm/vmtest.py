@@ -174,7 +174,13 @@ def build_initramfs(cache, kdir, version, build, extra):
     bins = [find_binary(build, "lensletd"), find_binary(build, "lenslet")]
     for b in bins:
         copy_into(root, b, "/usr/sbin/" + os.path.basename(b))
-    for lib in ldd_closure(bins):
+    # Host tools to debug with in the guest, e.g. LENSLET_VM_TOOLS=strace.
+    tools = [shutil.which(t) for t in os.environ.get("LENSLET_VM_TOOLS", "").split()]
+    for t in tools:
+        if t is None:
+            raise Fail("LENSLET_VM_TOOLS names a tool not on PATH")
+        copy_into(root, t, "/usr/bin/" + os.path.basename(t))
+    for lib in ldd_closure(bins + tools):
         copy_into(root, lib)
     # The guest side of the harness.
     copy_into(root, os.path.join(HERE, "guest", "init"), "/init")

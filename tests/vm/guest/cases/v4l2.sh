@@ -17,6 +17,11 @@ H=480
 check "the depth feeder streams" wait_for /tmp/feed-depth.log streaming 30
 check "the colour feeder streams" wait_for /tmp/feed-color.log streaming 30
 cat /tmp/feed-depth.log /tmp/feed-color.log
+# A plain uAPI capture first: the driver's side alone.
+/data/v4l2grab /dev/video0 Y16 $W $H 3 /data/depth.raw 30
+check "a plain capture of video0 gets the depth frame back byte-equal" [ $? -eq 0 ]
+/data/v4l2grab /dev/video2 YUYV $W $H 3 /data/color.raw 30
+check "a plain capture of video2 gets the colour frame back byte-equal" [ $? -eq 0 ]
 lensletd --config /data/v4l2.toml >/tmp/lensletd.log 2>&1 &
 pid=$!
 if ! wait_for /tmp/lensletd.log 'ready:' 180; then
