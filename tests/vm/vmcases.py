@@ -102,6 +102,8 @@ def prepare(ctx, names):
     # the status panel's text lines.
     if "v4l2" in names:
         prepare_v4l2(ctx)
+    if "gpio" in names:
+        prepare_gpio(ctx)
     host_run(ctx, [ctx.lensletd, "--sim", "--config", os.path.join(guest, "kms.toml"),
                    "--replay", rec, "--frames", "40", "--dump-every", "40",
                    "--buttons", write_file(os.path.join(data, "kms-buttons.txt"), KMS_BUTTONS),
@@ -452,7 +454,7 @@ def case_systemd(ctx, out):
     finish(session, out)
 
 
-# --- not built yet ----------------------------------------------------------------
+# --- v4l2 ----------------------------------------------------------------
 
 
 V4L2_SIZE = (640, 480)  # vivid's HDMI timing (tests/vm/guest/v4l2feed.c, guest/cases/v4l2.sh)
@@ -563,8 +565,255 @@ def case_v4l2(ctx, out):
     finish(session, out)
 
 
+# --- gpio ----------------------------------------------------------------------
+
+# pinctrl-amd's registers (drivers/pinctrl/pinctrl-amd.h): one word a pin
+# at base + 4 * pin, the interrupt status of four pins a bit at 0x2f8, and
+# the EOI bit the handler sets in the master word at 0xfc when it is done.
+GPIO_BASE = 0x20000000  # guest physical = offset in the RAM file (q35, RAM below 2 GB)
+PIN_LEVEL_TRIG, PIN_ACTIVE_LEVEL = 8, 9  # 0: edge; 2 (two bits): both edges
+PIN_IRQ_ENABLE, PIN_IRQ_MASK = 11, 12    # both set: the pin interrupts
+PIN_STS = 16                             # the input level
+PIN_PULL_UP, PIN_PULL_DOWN = 20, 21
+PIN_OUTPUT_VALUE, PIN_OUTPUT_ENABLE = 22, 23
+PIN_IRQ_PENDING = (1 << 28) | (1 << 29)  # interrupt and wake status
+WAKE_INT_MASTER, WAKE_INT_STATUS0, EOI = 0xFC, 0x2F8, 1 << 29
+# The VM's debounce: under TCG a guest may stall for tens of ms, which the
+# shipped 20 ms would take for a stable contact; the line keys (names,
+# active-low, pull-up) are the shipped ones.
+GPIO_SETTLE_MS, GPIO_LONG_PRESS_MS = 150, 5000
+GPIO_LONG_PRESS_BUTTONS = ("next", "mode")  # the shipped [actions] long_press keys
+GPIO_PRESETS = {1: ("near", 32), 2: ("middle", 43), 3: ("far", 53)}  # the shipped planes
+# LEDs for the presets; preset 3's is wired to sink current (active-low).
+GPIO_LEDS = [(1, "GPIO5", False), (2, "GPIO6", False), (3, "GPIO13", True)]
+
+
+def shipped_buttons():
+    """(button, line name) of the shipped [[buttons.gpiod.line]] tables."""
+    with open(os.path.join(ROOT, "config", "lenslet.toml")) as f:
+        text = f.read()
+    return re.findall(r'\[\[buttons\.gpiod\.line\]\]\s*button = "(\w+)"\s*line = "(\w+)"', text)
+
+
+def prepare_gpio(ctx):
+    from vmtest import Skip  # noqa: E402
+    guest = os.path.join(ctx.data, "guest")
+    aml_dir = os.path.join(ctx.data, "acpi")
+    os.makedirs(aml_dir, exist_ok=True)
+    r = subprocess.run(["iasl", "-p", os.path.join(aml_dir, "vmgpio"),
+                        os.path.join(HERE_GUEST, "vmgpio.asl")],
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if r.returncode != 0:
+        raise Fail("iasl vmgpio.asl: " + r.stdout[-1500:])
+    if len(shipped_buttons()) < 3:
+        raise Fail("config/lenslet.toml: the [[buttons.gpiod.line]] tables were not found")
+    leds = "".join('[[buttons.gpiod.led]]\npreset = %d\nline = "%s"\nactive_low = %s\n' %
+                   (p, line, "true" if low else "false") for p, line, low in GPIO_LEDS)
+    text = unit_config(buttons="gpiod", extra=REPLAY)
+    text = text.replace("settle_ms = 20 ", "settle_ms = %d " % GPIO_SETTLE_MS, 1)
+    text = text.replace("long_press_ms = 1000 ", "long_press_ms = %d " % GPIO_LONG_PRESS_MS, 1)
+    # The LED tables go into [buttons.gpiod], before the next table.
+    text = text.replace("\n[actions]\n", "\n" + leds + "\n[actions]\n", 1)
+    if "[[buttons.gpiod.led]]" not in text or "settle_ms = %d" % GPIO_SETTLE_MS not in text:
+        raise Fail("config/lenslet.toml changed: the gpio case cannot place its keys")
+    write(os.path.join(guest, "gpio.toml"), text)
+    rec = os.path.join(guest, "rec")
+    for index, (_, mm) in GPIO_PRESETS.items():
+        host_run(ctx, [ctx.lenslet, "render", "--config", os.path.join(guest, "gpio.toml"),
+                       "--camera", os.path.join(rec, "camera.toml"),
+                       "--depth", os.path.join(rec, "depth", "000001.png"),
+                       "--color", first_file(os.path.join(rec, "color")),
+                       "--method", METHOD, "--preset", str(mm),
+                       "--out", os.path.join(ctx.data, "gpio-preset%d-eia.png" % index)],
+                 ctx.data, "lenslet render (gpio preset %d)" % index)
+    if not os.path.isdir("/dev/shm"):
+        raise Skip("no /dev/shm for the guest RAM the host shares")
+
+
+def gpio_vm_args(ctx, ram_file, memory_mb):
+    """qemu arguments and kernel parameters of the fake GPIO block."""
+    args = ["-object", "memory-backend-file,id=ram0,size=%dM,mem-path=%s,share=on" %
+            (memory_mb, ram_file), "-machine", "memory-backend=ram0",
+            "-acpitable", "file=" + os.path.join(ctx.data, "acpi", "vmgpio.aml")]
+    return args, "nokaslr memmap=4K$0x%x" % GPIO_BASE
+
+
+class GpioBlock:
+    """The host's side of the fake GPIO block: the pin words in the shared
+    RAM file, and edges raised through the SCI (QMP system_powerdown)."""
+
+    def __init__(self, vm, ram_file):
+        import mmap  # noqa: E402
+        self.vm = vm
+        deadline = time.monotonic() + 30
+        while not os.path.exists(ram_file) or os.path.getsize(ram_file) < GPIO_BASE + 4096:
+            if time.monotonic() > deadline:
+                raise Fail("qemu made no RAM file " + ram_file)
+            time.sleep(0.05)
+        self.fd = os.open(ram_file, os.O_RDWR)
+        self.mem = mmap.mmap(self.fd, 4096, offset=GPIO_BASE)
+        self.lines = {}  # name -> pin
+
+    def close(self):
+        self.mem.close()
+        os.close(self.fd)
+
+    def word(self, offset):
+        return struct.unpack_from("<I", self.mem, offset)[0]
+
+    def set_word(self, offset, value):
+        struct.pack_into("<I", self.mem, offset, value)
+
+    def pin(self, name):
+        return int(name[len("GPIO"):])  # vmgpio.asl names pin n "GPIOn"
+
+    def bit(self, name, bit):
+        return (self.word(4 * self.pin(name)) >> bit) & 1
+
+    def set_level(self, name, level, pending):
+        """The pin's input level, and its interrupt status if pending."""
+        p = self.pin(name)
+        w = self.word(4 * p) & ~(1 << PIN_STS) & ~PIN_IRQ_PENDING
+        w |= (level << PIN_STS) | ((1 << 28) if pending else 0)
+        self.set_word(4 * p, w)
+        status = self.word(WAKE_INT_STATUS0)
+        self.set_word(WAKE_INT_STATUS0, (status | (1 << (p // 4))) if pending else
+                      status & ~(1 << (p // 4)))
+
+    def interrupt(self, wait):
+        """Raises the SCI; with wait, until the handler has set EOI (bool)."""
+        self.set_word(WAKE_INT_MASTER, self.word(WAKE_INT_MASTER) & ~EOI)
+        self.vm.qmp_cmd("system_powerdown")
+        deadline = time.monotonic() + 10
+        while wait and not self.word(WAKE_INT_MASTER) & EOI:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.002)
+        return True
+
+    def edge(self, name, levels, gap_s):
+        """The input goes through `levels` (contact bounce: a few ms apart,
+        with an interrupt each), then settles on the last one, which a final
+        interrupt with the EOI handshake makes sure the kernel read."""
+        for level in levels:
+            self.set_level(name, level, True)
+            self.interrupt(wait=False)
+            time.sleep(gap_s)
+        time.sleep(0.1)  # the burst's handlers are done
+        self.set_level(name, levels[-1], True)
+        ok = self.interrupt(wait=True)
+        self.set_level(name, levels[-1], False)
+        return ok
+
+
 def case_gpio(ctx, out):
-    """pinctrl-amd on a fake ACPI device (docs/vm-tier.md, "Not done")."""
-    raise Skip("not built yet: the guest needs the spec's fake ACPI pinctrl-amd device (an SSDT, "
-               "guest RAM shared with the host, edges raised through the SCI) and a host hook "
-               "for the pin registers; see docs/vm-tier.md")
+    """lensletd with the gpiod buttons on pinctrl-amd (a fake ACPI GPIO block
+    in host-shared guest RAM), the host pressing the preset buttons."""
+    buttons = dict(shipped_buttons())
+    eias = {i: read_png(os.path.join(ctx.data, "gpio-preset%d-eia.png" % i)) for i in GPIO_PRESETS}
+    some = next(iter(eias.values()))
+    x0, y0 = (PANEL_W - some[0]) // 2, (PANEL_H - some[1]) // 2
+    ram_file = "/dev/shm/lenslet-vm-%d-ram" % os.getpid()
+    if os.path.exists(ram_file):
+        os.unlink(ram_file)
+    memory = 1536
+    args, append = gpio_vm_args(ctx, ram_file, memory)
+    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=gpio " + append, BOCHS_4K + args, memory)
+    block = None
+    presses, shown = [], []  # the buttons pressed, the preset expected after each
+
+    def expected_leds(preset):
+        return {line: int((p == preset) != low) for p, line, low in GPIO_LEDS}
+
+    def leds_now():
+        return {line: (block.bit(line, PIN_OUTPUT_VALUE), block.bit(line, PIN_OUTPUT_ENABLE))
+                for _, line, _ in GPIO_LEDS}
+
+    def handler(session, words):
+        nonlocal block
+        if block is None:
+            block = GpioBlock(session.vm, ram_file)
+        if words[0] == "gpio-idle":
+            for line in buttons.values():  # released: high through the pull-up
+                block.set_level(line, 1, False)
+            return "ok"
+        if words[0] == "gpio-check-lines":
+            bad = []
+            for button, line in buttons.items():
+                w = block.word(4 * block.pin(line))
+                if not (w >> PIN_PULL_UP) & 1 or (w >> PIN_PULL_DOWN) & 1:
+                    bad.append("%s %s: no pull-up (word %08x)" % (button, line, w))
+                if not (w >> PIN_IRQ_ENABLE) & 1 or not (w >> PIN_IRQ_MASK) & 1 or \
+                        (w >> PIN_LEVEL_TRIG) & 1 or (w >> PIN_ACTIVE_LEVEL) & 3 != 2:
+                    bad.append("%s %s: not both edges (word %08x)" % (button, line, w))
+                if (w >> PIN_OUTPUT_ENABLE) & 1:
+                    bad.append("%s %s: an output" % (button, line))
+            for _, line, _ in GPIO_LEDS:
+                if not block.bit(line, PIN_OUTPUT_ENABLE):
+                    bad.append("LED %s: not an output" % line)
+            session.check(not bad, "on the host: the %d button lines have the pull-up enabled and "
+                          "both-edge interrupts, the LED lines are outputs%s" %
+                          (len(buttons), (": " + "; ".join(bad)) if bad else ""))
+            start = expected_leds(2)
+            got = {line: v for line, (v, _) in leds_now().items()}
+            session.check(got == start, "on the host: the LEDs show the start preset 2 (%s, "
+                          "expected %s)" % (got, start))
+            return "ok" if not bad else "bad"
+        if words[0] == "gpio-press":
+            button = words[1]
+            line = buttons[button]
+            presses.append(button)
+            shown.append(None)
+            # Active-low: pressed pulls the line to 0; bounce on both edges.
+            ok = block.edge(line, [0, 1, 0, 1, 0], 0.002)
+            time.sleep(0.4)  # held
+            ok = block.edge(line, [1, 0, 1, 0, 1], 0.002) and ok
+            return "ok" if ok else "no-eoi"
+        if words[0] == "gpio-screen":
+            shown[-1] = int(words[1])
+            return screendump_until(session.vm, "gpio-%d-preset%s" % (len(presses), words[1]),
+                                    float(words[2]), x0, y0, eias[int(words[1])],
+                                    ctx.args.tolerance)
+        if words[0] == "gpio-leds":
+            want = expected_leds(int(words[1]))
+            deadline = time.monotonic() + float(words[2])
+            while True:
+                got = {line: v for line, (v, _) in leds_now().items()}
+                if got == want:
+                    return "ok"
+                if time.monotonic() > deadline:
+                    return "got-%s" % ",".join("%s=%d" % kv for kv in sorted(got.items()))
+                time.sleep(0.2)
+        return "unknown"
+
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=480)
+    finally:
+        vm.stop()
+        if block is not None:
+            block.close()
+        if os.path.exists(ram_file):
+            os.unlink(ram_file)
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    for f in sorted(os.listdir(out)):
+        if f.startswith("gpio-") and f.endswith(".ppm"):
+            kept_png(out, f[:-4])
+    for i in GPIO_PRESETS:
+        shutil.copy(os.path.join(ctx.data, "gpio-preset%d-eia.png" % i),
+                    os.path.join(out, "offline-eia-preset%d.png" % i))
+    log = guest_log(session)
+    # A logged line is a press that changed the preset; every press here
+    # does (and "next" twice: a bounce seen as two presses would skip one).
+    # A button with a long-press action too (the shipped "next") acts when
+    # released, short of the long press.
+    seen = re.findall(r"button (\S+) (press|release|long-press): preset (\w+) \((\d+) mm\)",
+                      log)
+    want = [(b, "release" if b in GPIO_LONG_PRESS_BUTTONS else "press", GPIO_PRESETS[p][0],
+             str(GPIO_PRESETS[p][1])) for b, p in zip(presses, shown) if p is not None]
+    session.check(seen == want and len(want) == 4,
+                  "each bounced press is one press in the log, choosing the preset expected "
+                  "(log %s, expected %s)" % (seen, want))
+    session.check("buttons: " in log and "refuses bias" not in log and "reads pressed" not in log,
+                  "no bias warning (the chip applied the pull-up)")
+    finish(session, out)
