@@ -18,7 +18,7 @@ import time
 import zlib
 
 from vmtest import (ROOT, Fail, Session, Skip, Vm, compare_region, kept_png, note, read_png,
-                    read_ppm, region_bytes, run, write)
+                    read_ppm, region_bytes, region_matches, run, write)
 
 PANEL_W, PANEL_H = 3840, 2160
 HERE_GUEST = os.path.join(os.path.dirname(os.path.abspath(__file__)), "guest")
@@ -168,9 +168,7 @@ def screendump_until(vm, name, seconds, x0, y0, ref, tolerance):
     "timeout" with the last screendump kept."""
     deadline = time.monotonic() + seconds
     while True:
-        screen = read_ppm(vm.screendump(name))
-        bad, _ = compare_region(screen, x0, y0, ref, tolerance)
-        if bad == 0:
+        if region_matches(read_ppm(vm.screendump(name)), x0, y0, ref, tolerance):
             return "ok"
         if time.monotonic() > deadline:
             return "timeout"
@@ -178,11 +176,77 @@ def screendump_until(vm, name, seconds, x0, y0, ref, tolerance):
 
 
 BOCHS_4K = ["-device", "bochs-display,xres=%d,yres=%d,vgamem=64M,romfile=" % (PANEL_W, PANEL_H)]
+# The cases of the busybox guest, which share one boot (in this order).
+BUSYBOX_CASES = ["kms", "v4l2", "gpio"]
+MEMORY_MB = 1536
 
 
-def case_kms(ctx, out):
+def run_session(vm, handler, timeout):
+    """Runs the guest's current case to its VMTEST_DONE. A guest that stops
+    answering (or a request that breaks) leaves the VM unusable for the
+    cases after it: vm.broken."""
+    session = Session(vm, handler)
+    try:
+        session.run(timeout=timeout)
+    except BaseException:
+        vm.broken = True
+        raise
+    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    return session
+
+
+def boot_busybox(ctx, names, out):
+    """One busybox guest that runs `names` in turn (guest/init, vmcases=)."""
+    devices, append = list(BOCHS_4K), "vmcases=" + ",".join(names)
+    ram_file = None
+    if "gpio" in names:
+        ram_file = "/dev/shm/lenslet-vm-%d-ram" % os.getpid()
+        if os.path.exists(ram_file):
+            os.unlink(ram_file)
+        args, gpio_append = gpio_vm_args(ctx, ram_file, MEMORY_MB)
+        devices += args
+        append += " " + gpio_append
+    devices += ["-drive", "file=%s,format=raw,if=virtio,snapshot=on,cache=unsafe" % ctx.root_image]
+    vm = Vm(out, ctx.kernel(), boot_initramfs(ctx), append, devices, MEMORY_MB)
+    vm.ram_file = ram_file
+    vm.broken = False
+    note("booting one busybox guest for %s" % " ".join(names))
+    return vm
+
+
+class Runner:
+    """Runs the cases: the busybox ones in one guest (booted at the first of
+    them; booted again for the rest if a case leaves it unusable), systemd
+    in its own."""
+
+    def __init__(self, ctx, names):
+        self.ctx = ctx
+        self.pending = [n for n in BUSYBOX_CASES if n in names]
+        self.vm = None
+
+    def run(self, name, out):
+        if name == "systemd":
+            return case_systemd(self.ctx, out)
+        if self.vm is None:
+            self.vm = boot_busybox(self.ctx, self.pending, out)
+        self.pending.remove(name)
+        self.vm.use_dir(out)
+        try:
+            globals()["case_" + name](self.ctx, out, self.vm)
+        finally:
+            if self.vm.broken or not self.pending:
+                self.close()
+
+    def close(self):
+        if self.vm is not None:
+            self.vm.stop()
+            if self.vm.ram_file and os.path.exists(self.vm.ram_file):
+                os.unlink(self.vm.ram_file)
+            self.vm = None
+
+
+def case_kms(ctx, out, vm):
     """lensletd with the kms backend on bochs-drm at 3840x2160."""
-    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=kms", BOCHS_4K)
     eia = read_png(os.path.join(ctx.data, "kms-offline-eia.png"))
     x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2  # offset_x/y_px = -1: centred
 
@@ -192,12 +256,7 @@ def case_kms(ctx, out):
                                     ctx.args.tolerance)
         return "unknown"
 
-    session = Session(vm, handler)
-    try:
-        session.run(timeout=240)
-    finally:
-        vm.stop()
-    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    session = run_session(vm, handler, 240)
     log = guest_log(session)
     shutil.copy(os.path.join(ctx.data, "kms-offline-eia.png"), os.path.join(out, "offline-eia.png"))
     running = os.path.join(out, "kms-running.ppm")
@@ -281,7 +340,7 @@ WantedBy=multi-user.target
 """
 
 BOOT_INIT = """#!/bin/sh
-# Mounts the root file system on /dev/vda and hands over to systemd.
+# Mounts the root file system on /dev/vda and hands over to its init.
 export PATH=/bin
 mount -t proc proc /proc
 mount -t sysfs sys /sys
@@ -295,6 +354,8 @@ mkdir -p /newroot
 mount -t ext4 -o rw /dev/vda /newroot || { echo "VMTEST_SAY cannot mount /dev/vda"; poweroff -f; }
 umount /proc /sys
 mount --move /dev /newroot/dev
+# The busybox guest's own /init, or systemd.
+if [ -x /newroot/init ]; then exec switch_root /newroot /init; fi
 exec switch_root /newroot /sbin/init
 """
 
@@ -384,8 +445,18 @@ def prepare_systemd(ctx):
         os.unlink(image)
     run(["mkfs.ext4", "-q", "-F", "-L", "lenslet", "-d", root, image, "1500M"])
     note("systemd root image %s" % image)
-    # The initramfs that mounts it.
-    boot = os.path.join(cache, "boot-initramfs")
+    return image, boot_initramfs(ctx)
+
+
+def boot_initramfs(ctx):
+    """The small initramfs that mounts the root image (/dev/vda) and hands
+    over to its /init (the busybox guest) or /sbin/init (systemd). Built once
+    a run."""
+    from vmtest import copy_into  # noqa: E402
+    cpio = os.path.join(ctx.cache, "boot-initramfs.cpio")
+    if getattr(ctx, "boot_cpio", None):
+        return ctx.boot_cpio
+    boot = os.path.join(ctx.cache, "boot-initramfs")
     shutil.rmtree(boot, ignore_errors=True)
     for d in ["bin", "proc", "sys", "dev"]:
         os.makedirs(os.path.join(boot, d))
@@ -396,12 +467,12 @@ def prepare_systemd(ctx):
     copy_modules(ctx.kdir, ctx.version, boot, BOOT_MODULES)
     write(os.path.join(boot, "init"), BOOT_INIT)
     os.chmod(os.path.join(boot, "init"), 0o755)
-    cpio = os.path.join(cache, "boot-initramfs.cpio")
     files = run(["sh", "-c", "cd '%s' && find . | LC_ALL=C sort" % boot]).stdout
     with open(cpio, "wb") as out:
         subprocess.run(["cpio", "-o", "-H", "newc", "--quiet"], cwd=boot, input=files.encode(),
                        stdout=out, check=True)
-    return image, cpio
+    ctx.boot_cpio = cpio
+    return cpio
 
 
 def systemd_config_path(ctx):
@@ -534,7 +605,7 @@ def prepare_v4l2(ctx):
                    "--out", os.path.join(data, "offline-eia.png")], data, "lenslet render (v4l2)")
 
 
-def case_v4l2(ctx, out):
+def case_v4l2(ctx, out, vm):
     """lensletd with the v4l2 camera on two vivid instances looping our frames."""
     eia = read_png(os.path.join(ctx.data, "v4l2", "offline-eia.png"))
     x0, y0 = (PANEL_W - eia[0]) // 2, (PANEL_H - eia[1]) // 2
@@ -545,13 +616,7 @@ def case_v4l2(ctx, out):
                                     ctx.args.tolerance)
         return "unknown"
 
-    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=v4l2", BOCHS_4K)
-    session = Session(vm, handler)
-    try:
-        session.run(timeout=480)
-    finally:
-        vm.stop()
-    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
+    session = run_session(vm, handler, 480)
     shutil.copy(os.path.join(ctx.data, "v4l2", "offline-eia.png"), os.path.join(out, "offline-eia.png"))
     running = os.path.join(out, "v4l2-running.ppm")
     if os.path.exists(running):
@@ -706,19 +771,16 @@ class GpioBlock:
         return ok
 
 
-def case_gpio(ctx, out):
+def case_gpio(ctx, out, vm):
     """lensletd with the gpiod buttons on pinctrl-amd (a fake ACPI GPIO block
     in host-shared guest RAM), the host pressing the preset buttons."""
     buttons = dict(shipped_buttons())
     eias = {i: read_png(os.path.join(ctx.data, "gpio-preset%d-eia.png" % i)) for i in GPIO_PRESETS}
     some = next(iter(eias.values()))
     x0, y0 = (PANEL_W - some[0]) // 2, (PANEL_H - some[1]) // 2
-    ram_file = "/dev/shm/lenslet-vm-%d-ram" % os.getpid()
-    if os.path.exists(ram_file):
-        os.unlink(ram_file)
-    memory = 1536
-    args, append = gpio_vm_args(ctx, ram_file, memory)
-    vm = Vm(out, ctx.kernel(), ctx.initrd, "vmcase=gpio " + append, BOCHS_4K + args, memory)
+    ram_file = vm.ram_file
+    if ram_file is None:
+        raise Fail("the guest was booted without the fake GPIO block")
     block = None
     presses, shown = [], []  # the buttons pressed, the preset expected after each
 
@@ -786,16 +848,11 @@ def case_gpio(ctx, out):
                 time.sleep(0.2)
         return "unknown"
 
-    session = Session(vm, handler)
     try:
-        session.run(timeout=480)
+        session = run_session(vm, handler, 480)
     finally:
-        vm.stop()
         if block is not None:
             block.close()
-        if os.path.exists(ram_file):
-            os.unlink(ram_file)
-    session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
     for f in sorted(os.listdir(out)):
         if f.startswith("gpio-") and f.endswith(".ppm"):
             kept_png(out, f[:-4])

@@ -37,7 +37,7 @@ import zlib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-CASES = ["kms", "systemd", "v4l2", "gpio"]
+CASES = ["kms", "v4l2", "gpio", "systemd"]
 # Host tools, by the Debian package that installs them.
 PACKAGES = {
     "qemu-system-x86_64": "qemu-system-x86",
@@ -144,9 +144,10 @@ def copy_into(root, path, dest=None):
 MODULES = ["bochs", "virtio-gpu", "vivid", "button", "virtio_console"]
 
 
-def build_initramfs(cache, kdir, version, build, extra):
-    """The busybox initramfs with the modules, lensletd, lenslet and the cases."""
-    root = os.path.join(cache, "initramfs")
+def build_root(cache, kdir, version, build, extra):
+    """The busybox guest's root file system, as an ext4 image: busybox, the
+    modules, lensletd, lenslet and their libraries, and the cases."""
+    root = os.path.join(cache, "busybox-root")
     shutil.rmtree(root, ignore_errors=True)
     for d in ["bin", "sbin", "usr/bin", "usr/sbin", "proc", "sys", "dev", "tmp", "etc", "cases"]:
         os.makedirs(os.path.join(root, d), exist_ok=True)
@@ -198,13 +199,14 @@ def build_initramfs(cache, kdir, version, build, extra):
         f.write("root:x:0:0:root:/root:/bin/sh\n")
     with open(os.path.join(root, "etc", "group"), "w") as f:
         f.write("root:x:0:\nvideo:x:44:\n")
-    # Uncompressed: under TCG, gunzip in the guest costs more than reading it.
-    image = os.path.join(cache, "initramfs.cpio")
-    files = run(["sh", "-c", "cd '%s' && find . | LC_ALL=C sort" % root]).stdout
-    with open(image, "wb") as out:
-        subprocess.run(["cpio", "-o", "-H", "newc", "--quiet"], cwd=root, input=files.encode(),
-                       stdout=out, check=True)
-    note("initramfs %s: %.0f MB" % (image, os.path.getsize(image) / 1e6))
+    # An ext4 image, which the guest reads on demand from a virtio disk: a
+    # 250 MB initramfs cost some 15 s of every boot to load and unpack.
+    image = os.path.join(cache, "busybox-root.ext4")
+    if os.path.exists(image):
+        os.unlink(image)
+    size_mb = int(int(run(["du", "-sm", root]).stdout.split()[0]) * 1.3) + 64
+    run(["mkfs.ext4", "-q", "-F", "-L", "lenslet-vm", "-d", root, image, "%dM" % size_mb])
+    note("root image %s: %d MB" % (image, size_mb))
     return image
 
 
@@ -326,6 +328,20 @@ def compare_region(screen, x0, y0, ref, tolerance):
     return bad, worst
 
 
+def region_matches(screen, x0, y0, ref, tolerance):
+    """compare_region() == 0, quickly when exact: rows compared as bytes,
+    stopping at the first that differs (a screendump loop runs this often)."""
+    sw, sh, sdata = screen
+    rw, rh, rdata = ref
+    if tolerance > 0 or x0 < 0 or y0 < 0 or x0 + rw > sw or y0 + rh > sh:
+        return compare_region(screen, x0, y0, ref, tolerance)[0] == 0
+    for y in range(rh):
+        start = ((y0 + y) * sw + x0) * 3
+        if sdata[start:start + rw * 3] != rdata[y * rw * 3:(y + 1) * rw * 3]:
+            return False
+    return True
+
+
 def region_bytes(screen, x0, y0, w, h):
     sw, _, sdata = screen
     return b"".join(sdata[((y0 + y) * sw + x0) * 3:((y0 + y) * sw + x0 + w) * 3] for y in range(h))
@@ -339,7 +355,7 @@ class Vm:
 
     def __init__(self, out, kernel, initrd, append, devices, memory=1536):
         self.out = out
-        self.qmp_path = os.path.join(out, "qmp.sock")
+        self.qmp_path = "/tmp/lenslet-vm-%d.qmp" % os.getpid()  # short: a socket path is 107 bytes at most
         if os.path.exists(self.qmp_path):
             os.unlink(self.qmp_path)
         self.cmd = [
@@ -356,6 +372,13 @@ class Vm:
         self.buf = b""
         self.qmp = None
         self.qmp_file = None
+
+    def use_dir(self, out):
+        """Screendumps and the serial log go to `out` from now on."""
+        if out != self.out:
+            self.out = out
+            self.serial.close()
+            self.serial = open(os.path.join(out, "serial.log"), "w")
 
     def elapsed(self):
         return time.monotonic() - self.start
@@ -465,6 +488,8 @@ class Session:
                 self.boot_s = self.vm.elapsed()
                 note("booted to /init in %.1f s (guest uptime %s s)" %
                      (self.boot_s, line.rsplit("uptime=", 1)[-1]))
+            elif line.startswith("VMTEST_CASE "):
+                note("guest: case %s begins at %.1f s" % (line.split()[1], self.vm.elapsed()))
             elif line.startswith("VMTEST_CHECK "):
                 _, verdict, what = line.split(" ", 2)
                 self.checks.append((verdict == "ok", "guest: " + what))
@@ -521,7 +546,8 @@ class Context:
         os.makedirs(self.cache, exist_ok=True)
         self.kdir = None
         self.version = None
-        self.initrd = None
+        self.root_image = None
+        self.boot_cpio = None
         self.lensletd = find_binary(self.build, "lensletd")
         self.lenslet = find_binary(self.build, "lenslet")
         self.data = os.path.join(self.cache, "data")
@@ -548,18 +574,21 @@ def main():
     ctx = None
     setup_error = None
     try:
-        ensure_tools(["qemu-system-x86_64", "busybox", "cpio", "depmod", "iasl"])
+        ensure_tools(["qemu-system-x86_64", "busybox", "cpio", "depmod", "iasl", "mkfs.ext4"])
         ctx = Context(args)
         t0 = time.monotonic()
         ctx.kdir, ctx.version = fetch_kernel(ctx.cache)
         extra = vmcases.prepare(ctx, names)
-        ctx.initrd = build_initramfs(ctx.cache, ctx.kdir, ctx.version, ctx.build, extra)
+        ctx.root_image = build_root(ctx.cache, ctx.kdir, ctx.version, ctx.build, extra)
         note("set-up took %.1f s" % (time.monotonic() - t0))
     except Skip as e:
         setup_error = ("skip", str(e))
     except (Fail, subprocess.CalledProcessError, OSError) as e:
         detail = getattr(e, "output", None)
         setup_error = ("fail", str(e) + (": " + detail.strip()[-2000:] if detail else ""))
+    # Cases in the order of CASES: the busybox ones share one boot.
+    names = [n for n in CASES if n in names]
+    runner = vmcases.Runner(ctx, names) if ctx else None
     for name in names:
         t0 = time.monotonic()
         out = os.path.join(args.keep or os.path.join(ctx.cache if ctx else "/tmp", "runs"), name)
@@ -570,7 +599,7 @@ def main():
             shutil.rmtree(out, ignore_errors=True)
             os.makedirs(out)
             try:
-                getattr(vmcases, "case_" + name)(ctx, out)
+                runner.run(name, out)
                 result = "pass"
             except Skip as e:
                 result = "skip"
@@ -582,6 +611,8 @@ def main():
         seconds = time.monotonic() - t0
         print("case=%s result=%s seconds=%.0f" % (name, result, seconds), flush=True)
         results.append(result)
+    if runner is not None:
+        runner.close()
     if "fail" in results:
         return 1
     if "pass" not in results:

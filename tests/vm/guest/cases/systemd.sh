@@ -60,6 +60,12 @@ check "the unit is failed" [ "$(show ActiveState)" = failed ]
 systemctl reset-failed lenslet
 
 # --- a stalled camera stops the watchdog pings; systemd restarts the unit
+# A short watchdog for this part only (the image's 30 s keeps a healthy,
+# slow guest from being restarted elsewhere); after vm-tier.conf in order.
+mkdir -p /run/systemd/system/lenslet.service.d
+printf '[Service]\nWatchdogSec=8s\n' >/run/systemd/system/lenslet.service.d/zz-stall.conf
+systemctl daemon-reload
+check "the stall part's watchdog is 8 s ($(show WatchdogUSec))" [ "$(show WatchdogUSec)" = 8s ]
 cp /cases/stall.toml "$CONFIG"
 systemctl start lenslet
 check "the stalling unit starts" [ $? -eq 0 ]
@@ -70,6 +76,8 @@ check "because of the watchdog (journal)" sh -c \
   "journalctl -u lenslet --no-pager | grep -q 'Watchdog timeout'"
 systemctl stop lenslet
 systemctl reset-failed lenslet 2>/dev/null
+rm /run/systemd/system/lenslet.service.d/zz-stall.conf
+systemctl daemon-reload
 cp /tmp/good.toml "$CONFIG"
 
 # --- stop returns the console
