@@ -57,10 +57,11 @@ set_tests_properties(systemd_unit PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 # V4L2 and GPIO drivers and under real systemd, in qemu. Label "vm": the
 # plain and sanitizer suites leave it out (scripts/test.sh runs ctest -LE vm);
 # CI runs it once, through scripts/vm-test.sh. Skips (77) where qemu and the
-# rest cannot be installed.
+# rest cannot be installed. Its budget is 10 minutes of CI time; the timeout
+# leaves room for a loaded machine (TCG guests slow down with the host).
 add_test(NAME vm_tier COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/vm/vmtest.py
   --build ${PROJECT_BINARY_DIR})
-set_tests_properties(vm_tier PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 900 LABELS vm
+set_tests_properties(vm_tier PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800 LABELS vm
   RUN_SERIAL TRUE)
 
 # A real Kinect v2 over our libusb driver: brings it up and grabs a few

@@ -120,7 +120,29 @@ def fetch_kernel(cache):
         run(["dpkg-deb", "-x", os.path.join(dl, sorted(deb)[-1]), kdir])
         run(["depmod", "-b", kdir, version])
         open(os.path.join(kdir, ".ok"), "w").close()
+    vmlinux = os.path.join(kdir, "boot", "vmlinux-" + version)
+    if not os.path.exists(vmlinux):
+        extract_vmlinux(os.path.join(kdir, "boot", "vmlinuz-" + version), vmlinux)
     return kdir, version
+
+
+def extract_vmlinux(bzimage, dest):
+    """The uncompressed ELF kernel inside a bzImage (Debian's is xz). qemu
+    boots it directly through its PVH entry (CONFIG_PVH): under TCG the
+    bzImage's own decompressor took 35-40 s of every boot on a loaded
+    machine, the host's lzma under a second."""
+    import lzma  # noqa: E402
+    with open(bzimage, "rb") as f:
+        data = f.read()
+    start = data.find(b"\xfd7zXZ\x00")
+    if start < 0:
+        raise Fail("%s: no xz payload (not Debian's amd64 kernel?)" % bzimage)
+    elf = lzma.LZMADecompressor(format=lzma.FORMAT_XZ).decompress(data[start:])
+    if elf[:4] != b"\x7fELF":
+        raise Fail("%s: the xz payload is not an ELF kernel" % bzimage)
+    with open(dest + ".part", "wb") as f:
+        f.write(elf)
+    os.rename(dest + ".part", dest)
 
 
 def ldd_closure(binaries):
@@ -553,7 +575,7 @@ class Context:
         self.data = os.path.join(self.cache, "data")
 
     def kernel(self):
-        return os.path.join(self.kdir, "boot", "vmlinuz-" + self.version)
+        return os.path.join(self.kdir, "boot", "vmlinux-" + self.version)
 
 
 def main():
