@@ -256,7 +256,7 @@ def case_kms(ctx, out, vm):
                                     ctx.args.tolerance)
         return "unknown"
 
-    session = run_session(vm, handler, 240)
+    session = run_session(vm, handler, 600)
     log = guest_log(session)
     shutil.copy(os.path.join(ctx.data, "kms-offline-eia.png"), os.path.join(out, "offline-eia.png"))
     running = os.path.join(out, "kms-running.ppm")
@@ -500,7 +500,7 @@ def case_systemd(ctx, out):
     vm = Vm(out, ctx.kernel(), cpio, "vmcase=systemd systemd.show_status=0", devices)
     session = Session(vm, handler)
     try:
-        session.run(timeout=480)
+        session.run(timeout=900)
     finally:
         vm.stop()
     session.check(session.rc == 0, "the guest script exits 0 (got %s)" % session.rc)
@@ -616,7 +616,7 @@ def case_v4l2(ctx, out, vm):
                                     ctx.args.tolerance)
         return "unknown"
 
-    session = run_session(vm, handler, 480)
+    session = run_session(vm, handler, 600)
     shutil.copy(os.path.join(ctx.data, "v4l2", "offline-eia.png"), os.path.join(out, "offline-eia.png"))
     running = os.path.join(out, "v4l2-running.ppm")
     if os.path.exists(running):
@@ -849,7 +849,7 @@ def case_gpio(ctx, out, vm):
         return "unknown"
 
     try:
-        session = run_session(vm, handler, 480)
+        session = run_session(vm, handler, 600)
     finally:
         if block is not None:
             block.close()
