@@ -95,8 +95,7 @@ int main(int argc, char** argv) {
       printf("v4l2grab: %s: VIDIOC_S_PARM: %s\n", node, strerror(errno));
     } else {
       printf("v4l2grab: %s: granted %u/%u s a frame\n", node,
-             parm.parm.capture.timeperframe.numerator,
-             parm.parm.capture.timeperframe.denominator);
+             parm.parm.capture.timeperframe.numerator, parm.parm.capture.timeperframe.denominator);
     }
   }
   struct v4l2_requestbuffers req;
