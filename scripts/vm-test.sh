@@ -2,7 +2,7 @@
 # The VM tier: the real lensletd against the kernel's own KMS, V4L2 and GPIO
 # drivers and under real systemd, in qemu (docs/vm-tier.md).
 #
-#   scripts/vm-test.sh [CASE...] [--keep DIR]     # cases: kms systemd v4l2 gpio
+#   scripts/vm-test.sh [CASE...] [--keep DIR]     # cases: kms v4l2 gpio systemd
 #
 # Builds first (scripts/build.sh), installs what it needs with apt, caches
 # the kernel and the images under build/vm/. One line per case:
