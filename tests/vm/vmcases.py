@@ -1,8 +1,8 @@
 """The VM tier's cases (tests/vm/vmtest.py runs them).
 
 Each case has a guest script (guest/cases/<name>.sh) and a host function
-case_<name>(ctx, out) here that boots the guest, answers its requests and
-checks the results, raising Fail or Skip. prepare() makes the data every
+case_<name> here that answers its requests and checks the results, raising
+Fail or Skip; Runner boots the guests (kms, v4l2 and gpio share one). prepare() makes the data every
 case needs on the host (configurations, a recording of the simulated
 camera, the offline renders) and returns the files to put in the initramfs.
 """

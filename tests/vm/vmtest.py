@@ -2,9 +2,10 @@
 """The VM tier: the real lensletd against the Linux kernel's own drivers.
 
 Boots Debian's own kernel package in qemu (TCG, no KVM needed) with a
-busybox initramfs that holds our real `lensletd` and `lenslet` and their
-shared libraries, runs one guest script per case (tests/vm/guest/cases/),
-and checks the results on the host: QMP screendumps against the EIA that the
+busybox root file system (an ext4 image) that holds our real `lensletd` and
+`lenslet` and their shared libraries, runs one guest script per case
+(tests/vm/guest/cases/; kms, v4l2 and gpio in one boot), and checks the
+results on the host: QMP screendumps against the EIA that the
 same build renders offline, the guest's log, exit codes.
 
     vmtest.py --build BUILD [--keep DIR] [--tolerance N] [CASE...]
