@@ -4,7 +4,7 @@
 
 #include "pipeline/kinect2/depth_decoder.h"
 #include "pipeline/kinect2/raw_depth_layout.h"
-#include "sim/kinect2_usb/raw_depth_encoder.h"
+#include "pipeline/kinect2/raw_depth_encoder.h"
 
 namespace lenslet::kinect2 {
 namespace {

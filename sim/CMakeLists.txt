@@ -12,12 +12,12 @@ target_include_directories(lenslet_sim_hal PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(lenslet_sim_hal PUBLIC lenslet_hal lenslet_sim_world
   PRIVATE lenslet_warnings lenslet_options)
 
-# A simulated Kinect v2 at the USB transport boundary (issue 5): answers the
-# command protocol and streams colour and depth as the device does.
-file(GLOB LENSLET_SIM_KINECT2_USB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kinect2_usb/*.cpp)
-if(LENSLET_SIM_KINECT2_USB_SOURCES)
-  add_library(lenslet_sim_kinect2_usb STATIC ${LENSLET_SIM_KINECT2_USB_SOURCES})
-  target_include_directories(lenslet_sim_kinect2_usb PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(lenslet_sim_kinect2_usb PUBLIC lenslet_hal_backends lenslet_pipeline
-    PRIVATE lenslet_warnings lenslet_options)
-endif()
+# A test double of the Kinect v2 at the USB transport boundary (issue 5),
+# linked only by the tests: answers the command protocol, checks the host's
+# calls against their expected script and streams colour and depth as the
+# device does.
+file(GLOB LENSLET_SIM_KINECT2_USB_DOUBLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kinect2_usb_double/*.cpp)
+add_library(lenslet_sim_kinect2_usb_double STATIC ${LENSLET_SIM_KINECT2_USB_DOUBLE_SOURCES})
+target_include_directories(lenslet_sim_kinect2_usb_double PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(lenslet_sim_kinect2_usb_double PUBLIC lenslet_hal_kinect2 lenslet_pipeline
+  PRIVATE lenslet_warnings lenslet_options)

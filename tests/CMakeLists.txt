@@ -6,10 +6,7 @@ file(GLOB LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
 target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
   lenslet_hal lenslet_hal_backends lenslet_firmware lenslet_sim_world lenslet_sim_hal
-  GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
-if(TARGET lenslet_sim_kinect2_usb)
-  target_link_libraries(lenslet_unit_tests PRIVATE lenslet_sim_kinect2_usb)
-endif()
+  lenslet_sim_kinect2_usb_double GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
 # Tests find the repository's test data (tests/data) and our camera files
 # through these; nothing outside the repository is read.
 target_compile_definitions(lenslet_unit_tests PRIVATE

@@ -3,7 +3,7 @@
 // protocol, bring-up, stream parsers, the camera) talks to a UsbTransport and
 // the UsbDevice it opens, so that the same code runs against libusb
 // (libusb_transport.h) and against the simulated device
-// (sim/kinect2_usb/simulated_kinect2_device.h).
+// (sim/kinect2_usb_double/kinect2_usb_double.h).
 //
 // Errors are values that name the device and the call and end with the
 // TransferStatus text of the failure, e.g.

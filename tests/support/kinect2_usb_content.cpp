@@ -7,7 +7,7 @@
 
 #include "hal/kinect2/depth_stream_parser.h"
 #include "pipeline/kinect2/device_params.h"
-#include "sim/kinect2_usb/raw_depth_encoder.h"
+#include "pipeline/kinect2/raw_depth_encoder.h"
 
 namespace lenslet::test {
 namespace {
@@ -34,9 +34,9 @@ cv::Mat kinect2TestColour() {
   return image;
 }
 
-sim::kinect2_usb::Kinect2Content kinect2TestContent(uint64_t seed, const cv::Mat& colour) {
+sim::kinect2_usb_double::Kinect2Content kinect2TestContent(uint64_t seed, const cv::Mat& colour) {
   std::mt19937_64 rng(seed);
-  sim::kinect2_usb::Kinect2Content c;
+  sim::kinect2_usb_double::Kinect2Content c;
   c.depth_params = seeded(92, rng);
   c.p0_tables = seeded(1'302'572 + 16, rng);
   c.color_params = seeded(12'981, rng);

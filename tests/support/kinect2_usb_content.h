@@ -7,21 +7,21 @@
 
 #include <opencv2/core/mat.hpp>
 
-#include "sim/kinect2_usb/simulated_kinect2_device.h"
+#include "sim/kinect2_usb_double/kinect2_usb_double.h"
 
 namespace lenslet::test {
 
 // Pages of seeded bytes (sizes of spec 2.5), a seeded raw depth frame, a
 // 1920x1080 JPEG of `colour` (a gradient pattern when empty), mirrored as the
 // device sends it.
-sim::kinect2_usb::Kinect2Content kinect2TestContent(uint64_t seed, const cv::Mat& colour = {});
+sim::kinect2_usb_double::Kinect2Content kinect2TestContent(uint64_t seed, const cv::Mat& colour = {});
 
 // A scene the decoder can be checked against: a wall at 2000 mm with a box
 // at 1400 mm, amplitude 1500; parameter pages of the typical values and
 // synthetic P0 tables; raw depth made by kinect2::encodeRawDepth.
 struct Kinect2Scene {
   cv::Mat depth_mm;  // the known depth map, un-mirrored 424x512
-  sim::kinect2_usb::Kinect2Content content;
+  sim::kinect2_usb_double::Kinect2Content content;
 };
 Kinect2Scene kinect2TestScene();
 

@@ -22,17 +22,17 @@
 #include "hal/kinect2/kinect2_device.h"
 #include "pipeline/kinect2/device_params.h"
 #include "pipeline/kinect2/registration.h"
-#include "sim/kinect2_usb/simulated_kinect2_device.h"
+#include "sim/kinect2_usb_double/kinect2_usb_double.h"
 #include "tests/support/kinect2_usb_content.h"
 
 namespace lenslet {
 namespace {
 
 namespace k2 = hal::kinect2;
-using sim::kinect2_usb::Kinect2Content;
-using sim::kinect2_usb::Kinect2Fault;
-using sim::kinect2_usb::Kinect2FaultKind;
-using sim::kinect2_usb::SimulatedKinect2;
+using sim::kinect2_usb_double::Kinect2Content;
+using sim::kinect2_usb_double::Kinect2Fault;
+using sim::kinect2_usb_double::Kinect2FaultKind;
+using sim::kinect2_usb_double::Kinect2UsbDouble;
 
 k2::Kinect2DeviceOptions fastOptions() {
   k2::Kinect2DeviceOptions o;
@@ -67,7 +67,7 @@ bool waitFor(Pred pred, int timeout_ms = 20000) {
   return true;
 }
 
-std::unique_ptr<k2::Kinect2Device> openDevice(SimulatedKinect2& sim) {
+std::unique_ptr<k2::Kinect2Device> openDevice(Kinect2UsbDouble& sim) {
   Result<std::unique_ptr<k2::UsbDevice>> usb = sim.open("");
   EXPECT_TRUE(usb.ok());
   Result<std::unique_ptr<k2::Kinect2Device>> device =
@@ -159,7 +159,7 @@ TEST(HalKinect2Protocol, DeviceInfoParsing) {
 }
 
 TEST(HalKinect2Device, BringUpInTheDocumentedOrder) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
   ASSERT_TRUE(device);
   Collector collector;
@@ -187,7 +187,7 @@ TEST(HalKinect2Device, BringUpInTheDocumentedOrder) {
 }
 
 TEST(HalKinect2Device, SimulatedDeviceRecordsViolations) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   Result<std::unique_ptr<k2::UsbDevice>> usb = sim.open("");
   ASSERT_TRUE(usb.ok());
   k2::UsbDevice& d = **usb;
@@ -206,7 +206,7 @@ TEST(HalKinect2Device, SimulatedDeviceRecordsViolations) {
 }
 
 TEST(HalKinect2Device, CommandThatTimesOutOnceIsRetried) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   sim.inject(
       Kinect2Fault{Kinect2FaultKind::CommandTimeoutOnce, 0, 0, k2::command_id::kReadHardwareInfo});
   std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
@@ -222,7 +222,7 @@ TEST(HalKinect2Device, CommandThatTimesOutOnceIsRetried) {
 }
 
 TEST(HalKinect2Device, CommandThatAlwaysTimesOutIsReported) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   sim.inject(
       Kinect2Fault{Kinect2FaultKind::CommandTimeoutAlways, 0, 0, k2::command_id::kReadDataPage});
   std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
@@ -240,7 +240,7 @@ TEST(HalKinect2Device, CommandThatAlwaysTimesOutIsReported) {
 }
 
 TEST(HalKinect2Streams, DepthReassembledByteExact) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
   ASSERT_TRUE(device);
   Collector collector;
@@ -257,7 +257,7 @@ TEST(HalKinect2Streams, DepthReassembledByteExact) {
 
 TEST(HalKinect2Streams, LostIsoPacketDropsThatFrameOnly) {
   for (const int packet : {0, 40, 89}) {  // first, middle, the footer packet of subsequence 9
-    SimulatedKinect2 sim(content());
+    Kinect2UsbDouble sim(content());
     sim.inject(Kinect2Fault{Kinect2FaultKind::DropIsoPacket, 1, packet, 0});
     std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
     ASSERT_TRUE(device);
@@ -299,7 +299,7 @@ TEST(HalKinect2Streams, DepthSubImageWithBadFooterIsRejected) {
 }
 
 TEST(HalKinect2Streams, ColourFramesCarryTheJpeg) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
   ASSERT_TRUE(device);
   Collector collector;
@@ -315,7 +315,7 @@ TEST(HalKinect2Streams, ColourFramesCarryTheJpeg) {
 TEST(HalKinect2Streams, CorruptFooterAndShortTransferAreRejectedAndCounted) {
   for (const Kinect2FaultKind kind :
        {Kinect2FaultKind::CorruptColorFooter, Kinect2FaultKind::ShortColorTransfer}) {
-    SimulatedKinect2 sim(content());
+    Kinect2UsbDouble sim(content());
     sim.inject(Kinect2Fault{kind, 1, 0, 0});
     std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
     ASSERT_TRUE(device);
@@ -340,7 +340,7 @@ TEST(HalKinect2Streams, CorruptFooterAndShortTransferAreRejectedAndCounted) {
 }
 
 TEST(HalKinect2Streams, UnplugCompletesPoolsAndCallsTheHandler) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   std::unique_ptr<k2::Kinect2Device> device = openDevice(sim);
   ASSERT_TRUE(device);
   std::atomic<int> no_device{0};
@@ -443,7 +443,7 @@ const test::Kinect2Scene& scene() {
 }
 
 TEST(HalKinect2Camera, DeliversDecodedRegisteredFramesWithDeviceMetadata) {
-  auto sim = std::make_shared<SimulatedKinect2>(scene().content);
+  auto sim = std::make_shared<Kinect2UsbDouble>(scene().content);
   hal::SteadyClock clock;
   k2::Kinect2Camera camera(clock, sim, cameraOptions());
   ASSERT_TRUE(camera.start().ok());
@@ -529,7 +529,7 @@ TEST(HalKinect2Camera, DeliversDecodedRegisteredFramesWithDeviceMetadata) {
 }
 
 TEST(HalKinect2Camera, FramesCarryTheJpegTheDeviceSent) {
-  auto sim = std::make_shared<SimulatedKinect2>(scene().content);
+  auto sim = std::make_shared<Kinect2UsbDouble>(scene().content);
   hal::SteadyClock clock;
   k2::Kinect2Camera camera(clock, sim, cameraOptions());
   ASSERT_TRUE(camera.start().ok());
@@ -556,7 +556,7 @@ TEST(HalKinect2Camera, FramesCarryTheJpegTheDeviceSent) {
 }
 
 TEST(HalKinect2Camera, UnplugReportsDisconnectedAndReplugResumes) {
-  auto sim = std::make_shared<SimulatedKinect2>(content());
+  auto sim = std::make_shared<Kinect2UsbDouble>(content());
   k2::Kinect2CameraOptions options = cameraOptions();
   hal::SteadyClock clock;
   // Seeded pages do not make sense to the decoder, but they parse: frames
@@ -599,7 +599,7 @@ TEST(HalKinect2Camera, UnplugReportsDisconnectedAndReplugResumes) {
 }
 
 TEST(HalKinect2Camera, RepeatedUsbErrorsReopenTheDevice) {
-  auto sim = std::make_shared<SimulatedKinect2>(scene().content);
+  auto sim = std::make_shared<Kinect2UsbDouble>(scene().content);
   sim->inject(Kinect2Fault{Kinect2FaultKind::FailDepthTransfers, 3, 0, 0});
   k2::Kinect2CameraOptions options = cameraOptions();
   options.usb_errors_before_disconnect = 5;  // a frame has 14 depth transfers
@@ -631,7 +631,7 @@ TEST(HalKinect2Camera, RepeatedUsbErrorsReopenTheDevice) {
 }
 
 TEST(HalKinect2Camera, StartWithoutADeviceIsAnError) {
-  auto sim = std::make_shared<SimulatedKinect2>(content());
+  auto sim = std::make_shared<Kinect2UsbDouble>(content());
   sim->unplug();
   hal::SteadyClock clock;
   k2::Kinect2Camera camera(clock, sim, cameraOptions());
@@ -642,7 +642,7 @@ TEST(HalKinect2Camera, StartWithoutADeviceIsAnError) {
 }
 
 TEST(HalKinect2Camera, ProbeListsSerialAndFirmware) {
-  SimulatedKinect2 sim(content());
+  Kinect2UsbDouble sim(content());
   const std::vector<hal::CameraInfo> found = k2::probeKinect2(sim);
   ASSERT_EQ(found.size(), 1u);
   EXPECT_EQ(found[0].backend, "kinect2");

@@ -13,7 +13,7 @@
 #include "pipeline/kinect2/device_params.h"
 #include "pipeline/kinect2/raw_depth_layout.h"
 #include "pipeline/kinect2/registration.h"
-#include "sim/kinect2_usb/raw_depth_encoder.h"
+#include "pipeline/kinect2/raw_depth_encoder.h"
 
 namespace lenslet::kinect2 {
 namespace {

@@ -1,4 +1,4 @@
-#include "sim/kinect2_usb/simulated_kinect2_device.h"
+#include "sim/kinect2_usb_double/kinect2_usb_double.h"
 
 #include <chrono>
 #include <cmath>
@@ -9,58 +9,18 @@
 #include <map>
 #include <utility>
 
-#include "hal/kinect2/color_stream_parser.h"
 #include "hal/kinect2/command_protocol.h"
 #include "hal/kinect2/depth_stream_parser.h"
 #include "hal/kinect2/kinect2_device.h"
+#include "sim/kinect2_usb_double/host_call_script.h"
+#include "sim/kinect2_usb_double/stream_pump.h"
 
-namespace lenslet::sim::kinect2_usb {
+namespace lenslet::sim::kinect2_usb_double {
 
 namespace k2 = hal::kinect2;
 using hal::kinect2::TransferStatus;
 
 namespace {
-
-// The expected host operations of spec 1.5-1.7. A trailing '*' marks one
-// that may repeat (the status poll). Tokens: "claim <i>", "release <i>",
-// "alt <i> <a>", "control <type> <req> <value> <index>" (hex), "cmd <id hex>
-// <params decimal...>", "get_configuration", "iso_bpi <i> <a> <ep hex>".
-struct Phase {
-  const char* name;
-  std::vector<std::string> ops;
-  std::vector<int> next;
-};
-
-const std::vector<Phase>& phases() {
-  static const std::vector<Phase> kPhases = {
-      {"open",
-       {"get_configuration", "claim 0", "claim 1", "control 00 31 0028 0000", "alt 1 0",
-        "control 00 03 0030 0000", "control 00 03 0031 0000", "control 01 03 0000 0300",
-        "iso_bpi 1 1 84"},
-       {1, 4}},
-      {"start",
-       {"control 01 03 0000 0000", "cmd 02", "cmd 14", "cmd 22 1", "cmd 22 3", "cmd 22 2",
-        "cmd 22 4", "cmd 4b 1 6553700 0 0", "cmd 4b 0 0 0 0", "cmd 16 589824*", "cmd 09", "alt 1 1",
-        "cmd 16 589824", "cmd 2b 1"},
-       {2}},
-      {"stop",
-       {"alt 1 0", "cmd 4b 1 6553700 0 0", "cmd 4b 0 0 0 0", "cmd 0a", "cmd 2b 0", "cmd 4b 1 0 0 0",
-        "cmd 4b 0 0 0 0", "cmd 4b 1 0 0 0", "cmd 4b 0 0 0 0", "control 01 03 0000 0300"},
-       {1, 3}},
-      {"close", {"cmd 4b 1 6553700 0 0", "cmd 4b 0 0 0 0", "release 0", "release 1"}, {}},
-      // A probe reads the firmware table without starting (Kinect2Device::readFirmware).
-      {"probe", {"control 01 03 0000 0000", "cmd 02", "control 01 03 0000 0300"}, {1, 3}},
-  };
-  return kPhases;
-}
-
-std::string plain(const std::string& op) {
-  return !op.empty() && op.back() == '*' ? op.substr(0, op.size() - 1) : op;
-}
-
-bool repeatable(const std::string& op) {
-  return !op.empty() && op.back() == '*';
-}
 
 std::string hexText(unsigned value, int digits) {
   char text[16];
@@ -68,48 +28,9 @@ std::string hexText(unsigned value, int digits) {
   return text;
 }
 
-// max_response_length of spec 2.4 by command id (and page).
-std::optional<uint32_t> expectedMaxResponse(uint32_t id, const std::vector<uint32_t>& params) {
-  switch (id) {
-    case k2::command_id::kReadFirmwareVersions:
-      return 0x200;
-    case k2::command_id::kReadHardwareInfo:
-      return 0x5C;
-    case k2::command_id::kReadDataPage:
-      return !params.empty() && params[0] == k2::data_page::kSerial ? 0x80 : 0x1C0000;
-    case k2::command_id::kReadStatus:
-      return 4;
-    case k2::command_id::kInitStreams:
-    case k2::command_id::kSetStreaming:
-    case k2::command_id::kSetMode:
-    case k2::command_id::kStop:
-      return 0;
-    default:
-      return std::nullopt;
-  }
-}
-
-size_t expectedParams(uint32_t id) {
-  switch (id) {
-    case k2::command_id::kReadDataPage:
-    case k2::command_id::kReadStatus:
-    case k2::command_id::kSetStreaming:
-      return 1;
-    case k2::command_id::kSetMode:
-      return 4;
-    default:
-      return 0;
-  }
-}
-
-struct Pool {
-  k2::StreamPoolConfig config;
-  k2::TransferCallback callback;
-};
-
 }  // namespace
 
-struct SimulatedKinect2::State {
+struct Kinect2UsbDouble::State {
   explicit State(Kinect2Content c) : content(std::move(c)) {}
 
   const Kinect2Content content;
@@ -125,15 +46,13 @@ struct SimulatedKinect2::State {
   uint32_t frames_sent = 0;
 
   // Session (reset by open()).
-  int phase = 0;
-  int previous_phase = 0;
-  size_t index = 0;
+  HostCallScript script;
   uint32_t expected_sequence = 0;
   std::deque<std::vector<uint8_t>> responses;
   int status_polls = 0;
   bool streaming_on = false;
   int depth_alt = 0;
-  std::map<uint8_t, Pool> pools;
+  std::map<uint8_t, StreamPool> pools;
   std::function<void(const std::string&)> disconnect_handler;
 
   std::thread thread;
@@ -153,51 +72,9 @@ struct SimulatedKinect2::State {
   // Under mutex.
   void check(const std::string& op) {
     operations.push_back(op);
-    const std::vector<Phase>& all = phases();
-    const Phase& current = all[static_cast<size_t>(phase)];
-    if (index < current.ops.size()) {
-      if (op == plain(current.ops[index])) {
-        ++index;
-        return;
-      }
-      if (index > 0 && repeatable(current.ops[index - 1]) && op == plain(current.ops[index - 1])) {
-        return;
-      }
-      // Phases that begin alike (start and probe): switch to the one that fits.
-      for (const int n : all[static_cast<size_t>(previous_phase)].next) {
-        const Phase& other = all[static_cast<size_t>(n)];
-        if (n == phase || other.ops.size() <= index || plain(other.ops[index]) != op) {
-          continue;
-        }
-        bool same_prefix = true;
-        for (size_t i = 0; i < index; ++i) {
-          same_prefix = same_prefix && plain(other.ops[i]) == plain(current.ops[i]);
-        }
-        if (same_prefix) {
-          phase = n;
-          ++index;
-          return;
-        }
-      }
-      violate(std::string(current.name) + " step " + std::to_string(index + 1) + ": expected '" +
-              plain(current.ops[index]) + "', got '" + op + "'");
-      return;
+    if (std::optional<std::string> violation = script.check(op)) {
+      violate(*violation);
     }
-    for (const int n : current.next) {
-      if (plain(all[static_cast<size_t>(n)].ops.front()) == op) {
-        previous_phase = phase;
-        phase = n;
-        index = 1;
-        return;
-      }
-    }
-    std::string expected;
-    for (const int n : current.next) {
-      expected +=
-          (expected.empty() ? "'" : " or '") + plain(all[static_cast<size_t>(n)].ops.front()) + "'";
-    }
-    violate("after " + std::string(current.name) + ": expected " +
-            (expected.empty() ? std::string("nothing") : expected) + ", got '" + op + "'");
   }
 
   bool faultHits(Kinect2FaultKind kind, uint32_t frame, int packet, uint32_t command_id) {
@@ -318,49 +195,7 @@ struct SimulatedKinect2::State {
 
 namespace {
 
-using StatePtr = std::shared_ptr<SimulatedKinect2::State>;
-
-// Packs iso packets into transfers of the pool's size and delivers them.
-class IsoPacker {
- public:
-  IsoPacker(const Pool& pool, bool fail) : pool_(pool), fail_(fail) {
-    buffer_.resize(static_cast<size_t>(pool.config.packets_per_transfer) *
-                   pool.config.bytes_per_packet);
-  }
-  void add(std::span<const uint8_t> data, TransferStatus status) {
-    const size_t offset = packets_.size() * pool_.config.bytes_per_packet;
-    if (status == TransferStatus::Completed && !data.empty()) {
-      std::memcpy(buffer_.data() + offset, data.data(), data.size());
-    }
-    packets_.push_back(k2::IsoPacketResult{
-        status == TransferStatus::Completed ? static_cast<uint32_t>(data.size()) : 0u, status});
-    if (packets_.size() == static_cast<size_t>(pool_.config.packets_per_transfer)) {
-      flush();
-    }
-  }
-  // Idle intervals: the rest of the transfer is zero-length packets.
-  void finish() {
-    while (!packets_.empty()) {
-      add({}, TransferStatus::Completed);
-    }
-  }
-
- private:
-  void flush() {
-    k2::CompletedTransfer t;
-    t.endpoint = pool_.config.endpoint;
-    t.status = fail_ ? TransferStatus::Error : TransferStatus::Completed;
-    t.data = buffer_;
-    t.packet_stride = pool_.config.bytes_per_packet;
-    t.packets = packets_;
-    pool_.callback(t);
-    packets_.clear();
-  }
-  const Pool& pool_;
-  const bool fail_;
-  std::vector<uint8_t> buffer_;
-  std::vector<k2::IsoPacketResult> packets_;
-};
+using StatePtr = std::shared_ptr<Kinect2UsbDouble::State>;
 
 void streamLoop(const StatePtr& s) {
   const Kinect2Content& c = s->content;
@@ -368,10 +203,9 @@ void streamLoop(const StatePtr& s) {
   auto next = std::chrono::steady_clock::now();
   for (;;) {
     next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
-    std::optional<Pool> color, depth;
+    std::optional<StreamPool> color, depth;
     uint32_t frame = 0;
-    bool corrupt = false, shorten = false, fail_depth = false;
-    std::vector<int> dropped;
+    FrameFaults faults;
     {
       std::unique_lock lock(s->mutex);
       s->wake.wait_until(lock, next, [&] { return s->stop_thread || !s->present; });
@@ -380,7 +214,7 @@ void streamLoop(const StatePtr& s) {
       }
       if (!s->present) {
         // Every pool completes with NoDevice, then the handler runs.
-        std::map<uint8_t, Pool> pools = std::move(s->pools);
+        std::map<uint8_t, StreamPool> pools = std::move(s->pools);
         s->pools.clear();
         auto handler = s->disconnect_handler;
         s->disconnect_handler = nullptr;
@@ -403,62 +237,18 @@ void streamLoop(const StatePtr& s) {
         depth = it->second;
       }
       frame = s->frames_sent;
-      corrupt = s->faultHits(Kinect2FaultKind::CorruptColorFooter, frame, 0, 0);
-      shorten = s->faultHits(Kinect2FaultKind::ShortColorTransfer, frame, 0, 0);
-      fail_depth = s->faultHits(Kinect2FaultKind::FailDepthTransfers, frame, 0, 0);
+      faults.corrupt_color_footer = s->faultHits(Kinect2FaultKind::CorruptColorFooter, frame, 0, 0);
+      faults.short_color_transfer = s->faultHits(Kinect2FaultKind::ShortColorTransfer, frame, 0, 0);
+      faults.fail_depth_transfers = s->faultHits(Kinect2FaultKind::FailDepthTransfers, frame, 0, 0);
       for (int p = 0; p < static_cast<int>(k2::kSubImagesInFrame) * k2::kDepthPacketsPerSubImage;
            ++p) {
         if (s->faultHits(Kinect2FaultKind::DropIsoPacket, frame, p, 0)) {
-          dropped.push_back(p);
+          faults.dropped_iso_packets.push_back(p);
         }
       }
     }
-    const uint32_t timestamp = 1000 + static_cast<uint32_t>(std::lround(frame * 266.667));
-    if (color && !c.jpeg.empty()) {
-      std::vector<uint8_t> message = k2::encodeColorFrame(c.jpeg, frame, timestamp);
-      if (corrupt) {
-        message[message.size() - k2::kColorFooterBytes] ^= 0xFF;
-      }
-      const size_t chunk = color->config.bytes_per_transfer;
-      for (size_t offset = 0; offset < message.size(); offset += chunk) {
-        size_t length = std::min(chunk, message.size() - offset);
-        if (shorten && offset == 0) {
-          length /= 2;
-        }
-        k2::CompletedTransfer t;
-        t.endpoint = k2::kColorEndpoint;
-        t.data = std::span<const uint8_t>(message).subspan(offset, length);
-        color->callback(t);
-      }
-    }
-    if (depth && c.raw_depth.size() == k2::kRawFrameBytes) {
-      IsoPacker packer(*depth, fail_depth);
-      for (size_t sub = 0; sub < k2::kSubImagesInFrame; ++sub) {
-        const std::span<const uint8_t> image =
-            std::span<const uint8_t>(c.raw_depth)
-                .subspan(sub * k2::kSubImageDataBytes, k2::kSubImageDataBytes);
-        std::vector<uint8_t> last(image.begin() + 8 * k2::kDepthPacketBytes, image.end());
-        k2::DepthSubImageFooter footer;
-        footer.timestamp = timestamp;
-        footer.sequence = frame;
-        footer.subsequence = static_cast<uint32_t>(sub);
-        const std::vector<uint8_t> footer_bytes = k2::encodeDepthFooter(footer);
-        last.insert(last.end(), footer_bytes.begin(), footer_bytes.end());
-        for (int p = 0; p < k2::kDepthPacketsPerSubImage; ++p) {
-          const int index = static_cast<int>(sub) * k2::kDepthPacketsPerSubImage + p;
-          const bool lost = std::find(dropped.begin(), dropped.end(), index) != dropped.end();
-          const std::span<const uint8_t> data =
-              p < 8 ? image.subspan(static_cast<size_t>(p) * k2::kDepthPacketBytes,
-                                    k2::kDepthPacketBytes)
-                    : std::span<const uint8_t>(last);
-          packer.add(data, lost ? TransferStatus::Error : TransferStatus::Completed);
-        }
-        for (int z = 0; z < c.zero_packets_between; ++z) {
-          packer.add({}, TransferStatus::Completed);
-        }
-      }
-      packer.finish();
-    }
+    const StreamContent content{c.jpeg, c.raw_depth, c.zero_packets_between};
+    pumpFrame(frame, content, faults, color ? &*color : nullptr, depth ? &*depth : nullptr);
     const std::lock_guard lock(s->mutex);
     ++s->frames_sent;
   }
@@ -584,7 +374,7 @@ class SimulatedUsbDevice final : public k2::UsbDevice {
       s_->violate(call + ": iso pool of " + std::to_string(config.packets_per_transfer) + " x " +
                   std::to_string(config.bytes_per_packet) + " bytes");
     }
-    s_->pools[config.endpoint] = Pool{config, std::move(callback)};
+    s_->pools[config.endpoint] = StreamPool{config, std::move(callback)};
     if (!s_->thread.joinable()) {
       s_->stop_thread = false;
       s_->thread_generation = generation_;
@@ -643,10 +433,10 @@ class SimulatedUsbDevice final : public k2::UsbDevice {
 
 }  // namespace
 
-SimulatedKinect2::SimulatedKinect2(Kinect2Content content)
+Kinect2UsbDouble::Kinect2UsbDouble(Kinect2Content content)
     : state_(std::make_shared<State>(std::move(content))) {}
 
-SimulatedKinect2::~SimulatedKinect2() {
+Kinect2UsbDouble::~Kinect2UsbDouble() {
   std::thread thread;
   {
     std::lock_guard lock(state_->mutex);
@@ -659,7 +449,7 @@ SimulatedKinect2::~SimulatedKinect2() {
   }
 }
 
-std::vector<hal::kinect2::UsbDeviceInfo> SimulatedKinect2::enumerate() {
+std::vector<hal::kinect2::UsbDeviceInfo> Kinect2UsbDouble::enumerate() {
   std::lock_guard lock(state_->mutex);
   if (!state_->present) {
     return {};
@@ -673,7 +463,7 @@ std::vector<hal::kinect2::UsbDeviceInfo> SimulatedKinect2::enumerate() {
   return {info};
 }
 
-Result<std::unique_ptr<hal::kinect2::UsbDevice>> SimulatedKinect2::open(const std::string& serial) {
+Result<std::unique_ptr<hal::kinect2::UsbDevice>> Kinect2UsbDouble::open(const std::string& serial) {
   std::lock_guard lock(state_->mutex);
   if (!state_->present || (!serial.empty() && serial != state_->content.serial)) {
     return Error::device("no Kinect v2" +
@@ -681,9 +471,7 @@ Result<std::unique_ptr<hal::kinect2::UsbDevice>> SimulatedKinect2::open(const st
   }
   State& s = *state_;
   ++s.opens;
-  s.phase = 0;
-  s.previous_phase = 0;
-  s.index = 0;
+  s.script.restart();
   s.expected_sequence = 0;
   s.responses.clear();
   s.status_polls = 0;
@@ -695,12 +483,12 @@ Result<std::unique_ptr<hal::kinect2::UsbDevice>> SimulatedKinect2::open(const st
       std::make_unique<SimulatedUsbDevice>(state_, s.generation));
 }
 
-void SimulatedKinect2::inject(const Kinect2Fault& fault) {
+void Kinect2UsbDouble::inject(const Kinect2Fault& fault) {
   std::lock_guard lock(state_->mutex);
   state_->faults.emplace_back(fault, false);
 }
 
-void SimulatedKinect2::unplug() {
+void Kinect2UsbDouble::unplug() {
   std::function<void(const std::string&)> handler;
   {
     std::lock_guard lock(state_->mutex);
@@ -720,7 +508,7 @@ void SimulatedKinect2::unplug() {
   }
 }
 
-void SimulatedKinect2::replug() {
+void Kinect2UsbDouble::replug() {
   std::thread thread;
   {
     std::lock_guard lock(state_->mutex);
@@ -735,29 +523,29 @@ void SimulatedKinect2::replug() {
   state_->stop_thread = false;
 }
 
-std::vector<std::string> SimulatedKinect2::violations() const {
+std::vector<std::string> Kinect2UsbDouble::violations() const {
   std::lock_guard lock(state_->mutex);
   return state_->violations;
 }
 
-std::vector<std::string> SimulatedKinect2::operations() const {
+std::vector<std::string> Kinect2UsbDouble::operations() const {
   std::lock_guard lock(state_->mutex);
   return state_->operations;
 }
 
-uint32_t SimulatedKinect2::framesSent() const {
+uint32_t Kinect2UsbDouble::framesSent() const {
   std::lock_guard lock(state_->mutex);
   return state_->frames_sent;
 }
 
-int SimulatedKinect2::opens() const {
+int Kinect2UsbDouble::opens() const {
   std::lock_guard lock(state_->mutex);
   return state_->opens;
 }
 
-bool SimulatedKinect2::streaming() const {
+bool Kinect2UsbDouble::streaming() const {
   std::lock_guard lock(state_->mutex);
   return state_->thread.joinable() && !state_->pools.empty();
 }
 
-}  // namespace lenslet::sim::kinect2_usb
+}  // namespace lenslet::sim::kinect2_usb_double

@@ -1,6 +1,9 @@
 #pragma once
-// A simulated Kinect v2 at the USB boundary: a UsbTransport with one device
-// behind it that follows docs spec kinect2-usb.md byte for byte.
+// A test double of the Kinect v2 at the USB boundary, for tests and
+// benchmarks (not the simulated camera of sim/world): a UsbTransport with
+// one device behind it that follows docs/spec/kinect2-usb.md byte for byte.
+// The expected host calls live in host_call_script.h, the streams in
+// stream_pump.h.
 //
 //  - Answers every command of spec 2.4 with the documented layouts from
 //    `Kinect2Content` (parameter pages, serial, firmware, status).
@@ -35,7 +38,7 @@
 #include "hal/kinect2/device_info.h"
 #include "hal/kinect2/usb_transport.h"
 
-namespace lenslet::sim::kinect2_usb {
+namespace lenslet::sim::kinect2_usb_double {
 
 struct Kinect2Content {
   std::string serial = "501185143042";
@@ -77,10 +80,10 @@ struct Kinect2Fault {
   uint32_t command_id = 0;
 };
 
-class SimulatedKinect2 final : public hal::kinect2::UsbTransport {
+class Kinect2UsbDouble final : public hal::kinect2::UsbTransport {
  public:
-  explicit SimulatedKinect2(Kinect2Content content);
-  ~SimulatedKinect2() override;
+  explicit Kinect2UsbDouble(Kinect2Content content);
+  ~Kinect2UsbDouble() override;
 
   std::vector<hal::kinect2::UsbDeviceInfo> enumerate() override;
   Result<std::unique_ptr<hal::kinect2::UsbDevice>> open(const std::string& serial) override;
@@ -105,4 +108,4 @@ class SimulatedKinect2 final : public hal::kinect2::UsbTransport {
   std::shared_ptr<State> state_;
 };
 
-}  // namespace lenslet::sim::kinect2_usb
+}  // namespace lenslet::sim::kinect2_usb_double

@@ -1,4 +1,4 @@
-#include "sim/kinect2_usb/raw_depth_encoder.h"
+#include "pipeline/kinect2/raw_depth_encoder.h"
 
 #include <algorithm>
 #include <cmath>
