@@ -3,21 +3,15 @@
 #include <algorithm>
 #include <bit>
 #include <cerrno>
-#include <charconv>
 #include <cstring>
 #include <fstream>
 #include <limits>
-#include <sstream>
 #include <stdexcept>
 #include <string>
-#include <string_view>
 #include <system_error>
-#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
-
-#include "pipeline/core/text_file.h"
 
 namespace lenslet {
 
@@ -38,18 +32,6 @@ void appendLittleEndian(std::string& out, T value) {
     std::reverse(std::begin(bytes), std::end(bytes));
   }
   out.append(bytes, sizeof(T));
-}
-
-template <typename T>
-T readLittleEndian(const char* data) {
-  char bytes[sizeof(T)];
-  std::memcpy(bytes, data, sizeof(T));
-  if constexpr (std::endian::native == std::endian::big) {
-    std::reverse(std::begin(bytes), std::end(bytes));
-  }
-  T value;
-  std::memcpy(&value, bytes, sizeof(T));
-  return value;
 }
 
 std::string header(size_t vertices, size_t faces) {
@@ -143,113 +125,6 @@ Status writePlyMesh(const std::filesystem::path& path, std::span<const float> xy
         fmt::format("writing PLY mesh '{}' failed: {}", path.string(), std::strerror(errno)));
   }
   return Ok{};
-}
-
-Result<PlyMesh> readPlyMesh(const std::filesystem::path& path) {
-  // A file Lenslet wrote itself: a failure to read it is I/O, not configuration.
-  Result<std::string> contents = readTextFile(path, "PLY mesh", ErrorKind::Io);
-  if (!contents) {
-    return contents.error();
-  }
-  return parsePlyMesh(*contents, path.string());
-}
-
-Result<PlyMesh> parsePlyMesh(std::string_view data, const std::string& source_name) {
-  constexpr std::string_view kEnd = "end_header\n";
-  const size_t end = data.find(kEnd);
-  if (end == std::string::npos) {
-    return Error::io(fmt::format("PLY mesh '{}' has no 'end_header' line", source_name));
-  }
-  const size_t body = end + kEnd.size();
-
-  // The header must be what writePlyMesh writes for the counts it declares;
-  // comment lines are skipped.
-  std::vector<std::string> lines;
-  {
-    std::istringstream text(std::string(data.substr(0, body)));
-    for (std::string line; std::getline(text, line);) {
-      if (!line.empty() && line.back() == '\r') {
-        line.pop_back();
-      }
-      if (line.rfind("comment", 0) != 0 && line.rfind("obj_info", 0) != 0) {
-        lines.push_back(line);
-      }
-    }
-  }
-  auto count = [&lines](size_t at, std::string_view prefix) -> long long {
-    if (at >= lines.size() || lines[at].rfind(prefix, 0) != 0) {
-      return -1;
-    }
-    const std::string& line = lines[at];
-    long long value = -1;
-    const auto [end_ptr, ec] =
-        std::from_chars(line.data() + prefix.size(), line.data() + line.size(), value);
-    return ec == std::errc{} && end_ptr == line.data() + line.size() ? value : -1;
-  };
-  const long long vertices = count(2, "element vertex ");
-  const long long faces = count(9, "element face ");
-  if (vertices < 0 || faces < 0 || static_cast<size_t>(vertices) > kMaxCount ||
-      static_cast<size_t>(faces) > kMaxCount) {
-    return Error::io(
-        fmt::format("PLY mesh '{}': header lacks valid 'element vertex N' / 'element face M' lines",
-                    source_name));
-  }
-  std::vector<std::string> expected;
-  {
-    std::istringstream text(header(static_cast<size_t>(vertices), static_cast<size_t>(faces)));
-    for (std::string line; std::getline(text, line);) {
-      if (line.rfind("comment", 0) != 0) {
-        expected.push_back(line);
-      }
-    }
-  }
-  if (lines != expected) {
-    return Error::io(fmt::format(
-        "PLY mesh '{}': header is not the binary_little_endian x y z / red green blue / "
-        "vertex_indices layout that writePlyMesh writes",
-        source_name));
-  }
-
-  const size_t n = static_cast<size_t>(vertices), m = static_cast<size_t>(faces);
-  const size_t expected_bytes = n * kVertexBytes + m * kFaceBytes;
-  if (data.size() - body != expected_bytes) {
-    return Error::io(
-        fmt::format("PLY mesh '{}': body has {} bytes, expected {} for {} vertices and "
-                    "{} faces",
-                    source_name, data.size() - body, expected_bytes, n, m));
-  }
-
-  PlyMesh mesh;
-  mesh.xyz.reserve(3 * n);
-  mesh.rgb.reserve(3 * n);
-  mesh.triangles.reserve(3 * m);
-  const char* p = data.data() + body;
-  for (size_t v = 0; v < n; ++v) {
-    for (int c = 0; c < 3; ++c, p += sizeof(float)) {
-      mesh.xyz.push_back(readLittleEndian<float>(p));
-    }
-    for (int c = 0; c < 3; ++c, ++p) {
-      mesh.rgb.push_back(static_cast<uint8_t>(*p));
-    }
-  }
-  for (size_t f = 0; f < m; ++f) {
-    if (static_cast<uint8_t>(*p) != 3) {
-      return Error::io(fmt::format("PLY mesh '{}': face {} has {} vertices, expected 3",
-                                   source_name, f, static_cast<int>(static_cast<uint8_t>(*p))));
-    }
-    ++p;
-    for (int c = 0; c < 3; ++c, p += sizeof(int32_t)) {
-      const int32_t index = readLittleEndian<int32_t>(p);
-      if (index < 0 || static_cast<size_t>(index) >= n) {
-        return Error::io(
-            fmt::format("PLY mesh '{}': face {} has vertex index {}, but there are {} "
-                        "vertices",
-                        source_name, f, index, n));
-      }
-      mesh.triangles.push_back(static_cast<uint32_t>(index));
-    }
-  }
-  return mesh;
 }
 
 }  // namespace lenslet

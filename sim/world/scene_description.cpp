@@ -415,6 +415,11 @@ void readShape(TomlReader& t, const fs::path& base_dir, ShapeDesc& shape) {
         t.fail("file", "names a mesh that cannot be read: " + mesh.error().message);
         break;
       }
+      if (mesh->triangles.empty()) {
+        t.fail("file",
+               "names a mesh that cannot be read: " + shape.file.string() + ": mesh has no faces");
+        break;
+      }
       shape.mesh = std::make_shared<const MeshData>(prepareMesh(std::move(*mesh), scale, recenter));
       break;
     }

@@ -46,7 +46,7 @@
 //                  waves = { wavelength_mm = [lx, lz] }
 //                                  h = height_mm (0.5 + 0.25 sin(2 pi x/lx) + 0.25 cos(2 pi z/lz))
 //                u along x, v along z (image row 0 and v = 0 at z = -depth_mm / 2).
-//   mesh:        file = "part.ply" (PLY or OBJ, see mesh_file.h), scale (optional,
+//   mesh:        file = "part.ply" (PLY or OBJ, see pipeline/io/mesh_reader.h), scale (optional,
 //                mm per file unit, default 1), recenter (optional bool, default
 //                true: the bounding box's centre becomes the local origin).
 //                Without texture coordinates in the file, u and v are projected
@@ -87,7 +87,7 @@
 
 #include "pipeline/core/result.h"
 #include "pipeline/core/vec3.h"
-#include "sim/world/mesh_file.h"
+#include "pipeline/io/mesh_reader.h"
 
 namespace lenslet::sim {
 

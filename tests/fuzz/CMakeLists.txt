@@ -18,10 +18,9 @@ set(LENSLET_FUZZ_PARSER_SOURCES
   pipeline/camera/camera_model.cpp
   pipeline/camera/frame_io.cpp
   pipeline/camera/png_decoder.cpp
-  pipeline/io/ply_writer.cpp
   pipeline/kinect2/device_params.cpp
   config/unit_config.cpp
-  sim/world/mesh_file.cpp
+  pipeline/io/mesh_reader.cpp
   sim/world/scene_description.cpp
   hal/replay/recording_reader.cpp
   hal/kinect2/color_jpeg_decoder.cpp

@@ -16,8 +16,7 @@
 #include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/replay/recording_reader.h"
 #include "pipeline/camera/frame_io.h"
-#include "pipeline/io/ply_writer.h"
-#include "sim/world/mesh_file.h"
+#include "pipeline/io/mesh_reader.h"
 
 namespace lenslet {
 namespace {
@@ -43,7 +42,7 @@ TEST(ParserBounds, BinaryPlyCountIsCheckedAgainstTheBytesLeft) {
   std::string ply = binaryPlyHeader("3483434834");
   const size_t body = 400 - ply.size();
   ply.resize(400, '\0');
-  const Result<sim::MeshData> mesh = sim::parsePly(ply, "huge.ply");
+  const Result<MeshData> mesh = parsePly(ply, "huge.ply");
   ASSERT_FALSE(mesh.ok());
   EXPECT_TRUE(hasText(mesh.error().message, "huge.ply: element vertex declares 3483434834"));
   // 12 bytes a vertex (three floats): the body holds at most body / 12.
@@ -60,14 +59,14 @@ TEST(ParserBounds, BinaryPlyCountThatFitsExactlyIsRead) {
   for (int32_t index : {0, 1, 2}) {
     ply.append(reinterpret_cast<const char*>(&index), sizeof index);
   }
-  const Result<sim::MeshData> mesh = sim::parsePly(ply, "exact.ply");
+  const Result<MeshData> mesh = parsePly(ply, "exact.ply");
   ASSERT_TRUE(mesh.ok()) << mesh.error().message;
   EXPECT_EQ(mesh->vertexCount(), 3u);
   EXPECT_EQ(mesh->triangleCount(), 1u);
   // Without the face and one byte of the last vertex, three vertices no
   // longer fit.
   ply.resize(ply.size() - 13 - 1);
-  const Result<sim::MeshData> short_mesh = sim::parsePly(ply, "short.ply");
+  const Result<MeshData> short_mesh = parsePly(ply, "short.ply");
   ASSERT_FALSE(short_mesh.ok());
   EXPECT_TRUE(hasText(short_mesh.error().message,
                       "element vertex declares 3 records, but the 35 bytes left in the file "
@@ -79,7 +78,7 @@ TEST(ParserBounds, AsciiPlyCountIsCheckedAgainstTheBytesLeft) {
   const std::string ply =
       "ply\nformat ascii 1.0\nelement vertex 2000000000\nproperty float x\nproperty float y\n"
       "property float z\nend_header\n0 0 0\n1 0 0\n";
-  const Result<sim::MeshData> mesh = sim::parsePly(ply, "ascii.ply");
+  const Result<MeshData> mesh = parsePly(ply, "ascii.ply");
   ASSERT_FALSE(mesh.ok());
   EXPECT_TRUE(hasText(mesh.error().message, "element vertex declares 2000000000"));
   EXPECT_TRUE(hasText(mesh.error().message, "hold at most 2"));
@@ -91,7 +90,7 @@ TEST(ParserBounds, PlyElementsWithoutPropertiesAreNotLoopedOver) {
       "ply\nformat ascii 1.0\nelement nothing 1000000000000000000\nelement vertex 3\n"
       "property float x\nproperty float y\nproperty float z\nelement face 1\n"
       "property list uchar int vertex_indices\nend_header\n0 0 1\n1 0 1\n0 1 1\n3 0 1 2\n";
-  const Result<sim::MeshData> mesh = sim::parsePly(ply, "nothing.ply");
+  const Result<MeshData> mesh = parsePly(ply, "nothing.ply");
   ASSERT_TRUE(mesh.ok()) << mesh.error().message;
   EXPECT_EQ(mesh->triangleCount(), 1u);
 }
@@ -102,14 +101,14 @@ TEST(ParserBounds, AsciiPlyListLengthBeyondItsTypeIsRefused) {
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
       "0 0 1\n1 0 1\n0 1 1\n1e300 0 1 2\n";
-  const Result<sim::MeshData> mesh = sim::parsePly(ply, "list.ply");
+  const Result<MeshData> mesh = parsePly(ply, "list.ply");
   ASSERT_FALSE(mesh.ok());
   EXPECT_TRUE(hasText(mesh.error().message, "bad list length"));
 }
 
 TEST(ParserBounds, TextureCoordinatesBeyondFloatAreRefused) {
   const std::string obj = "v 0 0 1\nv 1 0 1\nv 0 1 1\nvt 1e300 0\nf 1/1 2/1 3/1\n";
-  const Result<sim::MeshData> mesh = sim::parseObj(obj, "uv.obj");
+  const Result<MeshData> mesh = parseObj(obj, "uv.obj");
   ASSERT_FALSE(mesh.ok());
   EXPECT_TRUE(hasText(mesh.error().message, "non-finite texture coordinate"));
 }
@@ -120,9 +119,12 @@ TEST(ParserBounds, LensletPlyCountsAreCheckedAgainstTheBody) {
       "2147483647\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
       "property uchar green\nproperty uchar blue\nelement face 0\n"
       "property list uchar int vertex_indices\nend_header\n";
-  const Result<PlyMesh> mesh = parsePlyMesh(header + std::string(64, '\0'), "big.ply");
+  const Result<MeshData> mesh = parsePly(header + std::string(64, '\0'), "big.ply");
   ASSERT_FALSE(mesh.ok());
-  EXPECT_TRUE(hasText(mesh.error().message, "body has 64 bytes, expected 32212254705"));
+  // 15 bytes a vertex (three floats, three bytes): 64 bytes hold 4.
+  EXPECT_TRUE(hasText(mesh.error().message,
+                      "element vertex declares 2147483647 records, but the 64 bytes left in the "
+                      "file hold at most 4"));
 }
 
 TEST(ParserBounds, RecordingIndexIsParsedFromText) {

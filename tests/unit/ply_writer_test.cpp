@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include "pipeline/io/mesh_reader.h"
+
 namespace lenslet {
 namespace {
 
@@ -64,10 +66,12 @@ TEST(PlyWriter, WritesOnlyUsedVerticesAndReadsBack) {
   // 4 vertices of 15 bytes, 2 faces of 13.
   EXPECT_EQ(bytes.size(), expected_header.size() + 4 * 15 + 2 * 13);
 
-  const Result<PlyMesh> mesh = readPlyMesh(file);
+  const Result<MeshData> mesh = loadMeshFile(file);
   ASSERT_TRUE(mesh.ok()) << mesh.error().message;
   EXPECT_EQ(mesh->xyz, (std::vector<float>{0, 0, 500, 10, 0, 500, 0, 10, 510, 10, 10, 520}));
-  EXPECT_EQ(mesh->rgb, (std::vector<uint8_t>{255, 0, 0, 0, 255, 0, 0, 0, 255, 40, 50, 60}));
+  // The reader hands colour over in OpenCV's order, B G R.
+  EXPECT_EQ(mesh->bgr, (std::vector<uint8_t>{0, 0, 255, 0, 255, 0, 255, 0, 0, 60, 50, 40}));
+  EXPECT_TRUE(mesh->uv.empty());
   // Old 3 -> 2 and 4 -> 3 once vertex 2 is gone.
   EXPECT_EQ(mesh->triangles, (std::vector<uint32_t>{0, 1, 2, 1, 3, 2}));
 }
@@ -75,7 +79,7 @@ TEST(PlyWriter, WritesOnlyUsedVerticesAndReadsBack) {
 TEST(PlyWriter, WritesAnEmptyMesh) {
   const std::filesystem::path file = tempDir() / "empty.ply";
   ASSERT_TRUE(writePlyMesh(file, kXyz, kRgb, {}).ok());
-  const Result<PlyMesh> mesh = readPlyMesh(file);
+  const Result<MeshData> mesh = loadMeshFile(file);
   ASSERT_TRUE(mesh.ok()) << mesh.error().message;
   EXPECT_TRUE(mesh->xyz.empty());
   EXPECT_TRUE(mesh->triangles.empty());
@@ -112,18 +116,18 @@ TEST(PlyWriter, ReadRefusesOtherFilesNamingThePath) {
 
   const std::filesystem::path truncated = dir / "truncated.ply";
   std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() - 5);
-  const Result<PlyMesh> short_mesh = readPlyMesh(truncated);
+  const Result<MeshData> short_mesh = loadMeshFile(truncated);
   ASSERT_FALSE(short_mesh.ok());
   EXPECT_TRUE(hasText(short_mesh.error().message, truncated.string()));
 
-  const std::filesystem::path ascii = dir / "ascii.ply";
-  std::ofstream(ascii, std::ios::binary)
-      << "ply\nformat ascii 1.0\nelement vertex 0\nelement face 0\nend_header\n";
-  const Result<PlyMesh> ascii_mesh = readPlyMesh(ascii);
-  ASSERT_FALSE(ascii_mesh.ok());
-  EXPECT_TRUE(hasText(ascii_mesh.error().message, ascii.string()));
+  const std::filesystem::path big_endian = dir / "big_endian.ply";
+  std::ofstream(big_endian, std::ios::binary)
+      << "ply\nformat binary_big_endian 1.0\nelement vertex 0\nelement face 0\nend_header\n";
+  const Result<MeshData> big_endian_mesh = loadMeshFile(big_endian);
+  ASSERT_FALSE(big_endian_mesh.ok());
+  EXPECT_TRUE(hasText(big_endian_mesh.error().message, big_endian.string()));
 
-  const Result<PlyMesh> missing = readPlyMesh(dir / "missing.ply");
+  const Result<MeshData> missing = loadMeshFile(dir / "missing.ply");
   ASSERT_FALSE(missing.ok());
   EXPECT_TRUE(hasText(missing.error().message, "missing.ply"));
 }

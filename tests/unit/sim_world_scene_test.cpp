@@ -11,7 +11,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "sim/world/mesh_file.h"
+#include "pipeline/io/mesh_reader.h"
 #include "sim/world/scene_description.h"
 #include "sim/world/world_tracer.h"
 
@@ -309,6 +309,26 @@ pose = { position_mm = [0, 0, 900] }
   EXPECT_EQ(hit->object, 2);
   EXPECT_NEAR(hit->t, 900.0, 1e-3);
   EXPECT_EQ(hit->color, cv::Vec3b(0, 0, 255));
+}
+
+TEST(SimWorldScene, AMeshWithoutFacesIsRefusedNamingTheFile) {
+  // The mesh reader accepts a PLY without faces (the tool exports one for an
+  // empty frame); a scene object needs a surface.
+  const fs::path dir = scratchDir("faceless");
+  writeFile(dir / "points.ply",
+            "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+            "property float z\nelement face 0\nproperty list uchar int vertex_indices\n"
+            "end_header\n0 0 0\n");
+  writeFile(dir / "scene.toml", R"(
+[[object]]
+name = "dust"
+type = "mesh"
+file = "points.ply"
+)");
+  Result<SceneDescription> scene = loadSceneFile(dir / "scene.toml");
+  ASSERT_FALSE(scene.ok());
+  EXPECT_NE(scene.error().message.find("points.ply: mesh has no faces"), std::string::npos)
+      << scene.error().message;
 }
 
 TEST(SimWorldScene, PosesFollowTheMotionOverTime) {

@@ -1,4 +1,4 @@
-#include "sim/world/mesh_file.h"
+#include "pipeline/io/mesh_reader.h"
 
 #include <algorithm>
 #include <cctype>
@@ -16,7 +16,7 @@
 
 #include "pipeline/core/text_file.h"
 
-namespace lenslet::sim {
+namespace lenslet {
 
 namespace {
 
@@ -65,12 +65,10 @@ uint8_t colorByte(double value, bool unit_range) {
   return static_cast<uint8_t>(std::lround(std::clamp(v, 0.0, 255.0)));
 }
 
-// Checks what both readers promise: indices in range, finite positions, at
-// least one triangle.
+// Checks what both readers promise: indices in range, finite positions. A
+// mesh without faces is a valid file (the tool exports one for an empty
+// frame); whoever needs a surface refuses it.
 Status validate(const MeshData& mesh, const std::string& source) {
-  if (mesh.triangles.empty()) {
-    return Error::configuration(fmt::format("{}: mesh has no faces", source));
-  }
   const size_t n = mesh.vertexCount();
   for (size_t k = 0; k < mesh.triangles.size(); ++k) {
     if (mesh.triangles[k] >= n) {
@@ -701,4 +699,4 @@ Result<MeshData> loadMeshFile(const std::filesystem::path& path) {
   return extension == ".ply" ? parsePly(data, path.string()) : parseObj(data, path.string());
 }
 
-}  // namespace lenslet::sim
+}  // namespace lenslet

@@ -1,6 +1,6 @@
 #pragma once
-// Triangle meshes for the simulator's world, read from the two formats that
-// modelling tools export by default:
+// Triangle meshes, read from the two formats that modelling tools export by
+// default (the simulator's world, and the PLY that ply_writer.h writes):
 //
 // - PLY, `format ascii 1.0` or `format binary_little_endian 1.0`. Element
 //   `vertex` with x, y, z (any numeric type), optionally texture coordinates
@@ -23,7 +23,7 @@
 
 #include "pipeline/core/result.h"
 
-namespace lenslet::sim {
+namespace lenslet {
 
 struct MeshData {
   std::vector<float> xyz;           // 3 per vertex, in the file's units
@@ -43,4 +43,4 @@ Result<MeshData> parseObj(std::string_view text, const std::string& source_name)
 // applies, the line or element.
 Result<MeshData> loadMeshFile(const std::filesystem::path& path);
 
-}  // namespace lenslet::sim
+}  // namespace lenslet
