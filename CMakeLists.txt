@@ -60,6 +60,8 @@ if(LENSLET_FUZZ)
 endif()
 
 include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(LensletIncludeRoots)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 find_package(embree 3 REQUIRED)

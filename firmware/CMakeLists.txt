@@ -6,7 +6,7 @@ pkg_check_modules(FREETYPE REQUIRED IMPORTED_TARGET freetype2)
 file(GLOB LENSLET_FIRMWARE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM LENSLET_FIRMWARE_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(lenslet_firmware STATIC ${LENSLET_FIRMWARE_SOURCES})
-target_include_directories(lenslet_firmware PUBLIC ${PROJECT_SOURCE_DIR})
+lenslet_include_root(lenslet_firmware PUBLIC firmware)
 target_link_libraries(lenslet_firmware PUBLIC lenslet_config lenslet_hal lenslet_pipeline fmt::fmt
   PRIVATE PkgConfig::LIBSYSTEMD PkgConfig::FREETYPE opencv_imgcodecs lenslet_warnings lenslet_options)
 

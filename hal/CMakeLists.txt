@@ -4,7 +4,7 @@
 # system libraries it uses; lenslet_hal_backends gathers them.
 file(GLOB LENSLET_HAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(lenslet_hal STATIC ${LENSLET_HAL_SOURCES})
-target_include_directories(lenslet_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR})
+target_include_directories(lenslet_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lenslet_hal PUBLIC lenslet_pipeline tomlplusplus::tomlplusplus Threads::Threads
   PRIVATE lenslet_warnings lenslet_options)
 
@@ -18,7 +18,8 @@ pkg_check_modules(LIBFREENECT REQUIRED IMPORTED_TARGET libfreenect)
 add_library(lenslet_hal_backends INTERFACE)
 
 # lenslet_hal_backend(<folder> <system libraries...>): a static library
-# lenslet_hal_<folder> of <folder>/*.cpp, linked into lenslet_hal_backends.
+# lenslet_hal_<folder> of <folder>/*.cpp, linked into lenslet_hal_backends;
+# it exports hal/<folder> alone, so that backends do not include one another.
 # A folder with no sources yet makes no library.
 function(lenslet_hal_backend folder)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
@@ -26,6 +27,7 @@ function(lenslet_hal_backend folder)
     return()
   endif()
   add_library(lenslet_hal_${folder} STATIC ${sources})
+  lenslet_include_root(lenslet_hal_${folder} PUBLIC hal/${folder})
   target_link_libraries(lenslet_hal_${folder} PUBLIC lenslet_hal ${ARGN}
     PRIVATE lenslet_warnings lenslet_options)
   target_link_libraries(lenslet_hal_backends INTERFACE lenslet_hal_${folder})

@@ -1,7 +1,7 @@
 # Pure image and geometry code: no device access, no globals.
 file(GLOB_RECURSE LENSLET_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(lenslet_pipeline STATIC ${LENSLET_PIPELINE_SOURCES})
-target_include_directories(lenslet_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+lenslet_include_root(lenslet_pipeline PUBLIC pipeline)
 target_link_libraries(lenslet_pipeline
   PUBLIC opencv_core opencv_imgproc opencv_imgcodecs tomlplusplus::tomlplusplus fmt::fmt Threads::Threads
   PRIVATE embree PNG::PNG lenslet_warnings lenslet_options)

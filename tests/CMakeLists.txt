@@ -4,6 +4,7 @@ include(GoogleTest)
 file(GLOB LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
+lenslet_include_root(lenslet_unit_tests PRIVATE tests/support)
 target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
   lenslet_hal lenslet_hal_backends lenslet_firmware lenslet_sim_world lenslet_sim_hal
   lenslet_sim_kinect2_usb_double GTest::gtest GTest::gtest_main lenslet_warnings lenslet_options)
@@ -86,3 +87,9 @@ if(TARGET lenslet_hal_kinect1)
   add_test(NAME lenslet_kinect1_fakenect COMMAND lenslet_kinect1_fakenect_test)
   set_tests_properties(lenslet_kinect1_fakenect PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endif()
+
+# The include direction of docs/ARCHITECTURE.md over every source and header
+# (the build enforces it for what it compiles: cmake/LensletIncludeRoots.cmake).
+add_test(NAME include_direction COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/include_direction_test.sh
+  ${PROJECT_SOURCE_DIR})
+set_tests_properties(include_direction PROPERTIES TIMEOUT 60)

@@ -33,8 +33,9 @@ set(LENSLET_FUZZ_PARSER_SOURCES
 list(TRANSFORM LENSLET_FUZZ_PARSER_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
 pkg_check_modules(LENSLET_FUZZ_TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 add_library(lenslet_fuzz_parsers STATIC ${LENSLET_FUZZ_PARSER_SOURCES})
-target_include_directories(lenslet_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR}
-  ${PROJECT_SOURCE_DIR}/hal/include)
+# The parsers' folders, each under its own name (not the source tree).
+lenslet_include_root(lenslet_fuzz_parsers PUBLIC pipeline config hal/replay hal/kinect2 sim/world)
+target_include_directories(lenslet_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR}/hal/include)
 # toml++ header-only here, not Debian's shared library, so that its parser
 # is instrumented too: UBSan then sees toml++'s own undefined behaviour (its
 # TOML_UNREACHABLE of issue 9), and libFuzzer its coverage.
