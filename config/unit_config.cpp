@@ -362,8 +362,8 @@ constexpr std::array kSections{
     Section{"service", readService},
 };
 
-// Width in panel pixels of the EIA along one axis (optics.md, "Lens array
-// and panel"). The epsilon keeps an exact ratio such as 5 / 0.1 from rounding
+// Width in panel pixels of the EIA along one axis (docs/spec/optics.md
+// §2). The epsilon keeps an exact ratio such as 5 / 0.1 from rounding
 // up to one extra pixel.
 int64_t eiaExtentPx(int lenses, double pitch_mm, double pixel_pitch_mm, int pixels_per_lens) {
   if (pixels_per_lens > 0) {

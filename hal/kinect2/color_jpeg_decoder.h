@@ -1,6 +1,6 @@
 #pragma once
 // Decodes the Kinect v2's colour JPEGs with libjpeg-turbo to 1920x1080 BGR,
-// un-mirrored (the device's images are mirrored, spec 5.8 and 7).
+// un-mirrored (the device's images are mirrored, docs/spec/kinect2-usb.md §5.8 and §7).
 
 #include <cstdint>
 #include <span>

@@ -1,5 +1,5 @@
 #pragma once
-// Reassembles the colour stream of bulk 0x83 into JPEG frames (spec 3).
+// Reassembles the colour stream of bulk 0x83 into JPEG frames (docs/spec/kinect2-usb.md §3).
 // Transfers are appended to an assembly buffer; after each one the last 56
 // bytes are tried as the frame footer. A frame is handed over only if its
 // header and footer agree (magics, sequence, packet_size = assembled length)

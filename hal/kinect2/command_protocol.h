@@ -1,5 +1,5 @@
 #pragma once
-// The Kinect v2 command protocol on bulk 0x02 OUT / 0x81 IN (spec 2): a
+// The Kinect v2 command protocol on bulk 0x02 OUT / 0x81 IN (docs/spec/kinect2-usb.md §2): a
 // request with magic and sequence number, an optional data phase, then a
 // 16-byte completion record echoing the sequence.
 //
@@ -44,7 +44,7 @@ constexpr uint32_t kColorParams = 4;
 
 constexpr uint32_t kStatusParam = 0x090000;
 
-// One command as the table of spec 2.4 defines it.
+// One command as the table of docs/spec/kinect2-usb.md §2.4 defines it.
 struct Command {
   uint32_t id = 0;
   std::vector<uint32_t> params;  // 0, 1 or 4 words

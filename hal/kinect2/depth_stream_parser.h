@@ -1,6 +1,6 @@
 #pragma once
 // Reassembles the depth/IR stream of isochronous 0x84 into raw frames of 10
-// sub-images (spec 4.1-4.3), with the improvements the spec suggests:
+// sub-images (docs/spec/kinect2-usb.md §4.1-4.3), with the improvements the spec suggests:
 //  - packets are found at i * packet_stride in a transfer, whatever the
 //    actual lengths before them;
 //  - a zero-length packet resynchronises (clears the sub-image being built);

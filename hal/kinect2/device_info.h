@@ -1,5 +1,5 @@
 #pragma once
-// The small responses of the Kinect v2 (spec 2.5.1, 2.5.2, 2.5.4): serial
+// The small responses of the Kinect v2 (docs/spec/kinect2-usb.md §2.5.1, 2.5.2, 2.5.4): serial
 // number, firmware versions and status. Parsing for the driver, encoding for
 // the simulated device.
 

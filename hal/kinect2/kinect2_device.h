@@ -1,6 +1,6 @@
 #pragma once
 // Bring-up, start, stop and close of one Kinect v2 over a UsbDevice, in the
-// order of spec 1.5-1.7. Owns the command channel.
+// order of docs/spec/kinect2-usb.md §1.5-1.7. Owns the command channel.
 //
 // Threads: all calls on one thread (the camera's supervisor); stream
 // callbacks run on the transport's event thread.
@@ -19,9 +19,10 @@ namespace lenslet::hal::kinect2 {
 
 constexpr uint32_t kMinIsoBytesPerInterval = 33792;
 constexpr uint16_t kIsochDelayNs = 40;
-constexpr uint32_t kLedOn = 0x00640064;  // LED 1, constant, level 100 (spec 2.5.9)
+// LED 1, constant, level 100 (docs/spec/kinect2-usb.md §2.5.9).
+constexpr uint32_t kLedOn = 0x00640064;
 
-// Standard requests of spec 1.4.
+// Standard requests of docs/spec/kinect2-usb.md §1.4.
 namespace usb_request {
 constexpr uint8_t kToDevice = 0x00;
 constexpr uint8_t kToInterface = 0x01;
@@ -36,11 +37,11 @@ constexpr uint16_t kResumeVideo = 0x0000;
 }  // namespace usb_request
 
 struct Kinect2DeviceOptions {
-  int status_polls = 50;          // spec 1.6 step 10
+  int status_polls = 50;          // docs/spec/kinect2-usb.md §1.6 step 10
   unsigned status_poll_ms = 100;  // between polls
   int command_attempts = 3;
   unsigned timeout_ms = 1000;
-  // Pools (spec 1.8, Linux defaults).
+  // Pools (docs/spec/kinect2-usb.md §1.8, Linux defaults).
   int color_transfers = 20;
   size_t color_transfer_bytes = 16384;
   int depth_transfers = 60;

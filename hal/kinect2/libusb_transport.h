@@ -4,7 +4,7 @@
 // hotplug departures are reported where libusb supports hotplug, and any
 // transfer that ends with NO_DEVICE reports the departure as well.
 //
-// Open (spec 1.5 steps 1-3): enumerate by vendor:product, match the serial
+// Open (docs/spec/kinect2-usb.md §1.5 steps 1-3): enumerate by vendor:product, match the serial
 // string descriptor, libusb_open with up to 10 tries 100 ms apart, then
 // libusb_reset_device; if the reset makes the device re-enumerate
 // (LIBUSB_ERROR_NOT_FOUND), wait 1 s, find it again and open it without

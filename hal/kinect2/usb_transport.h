@@ -33,7 +33,7 @@ constexpr uint16_t kMicrosoftVendorId = 0x045E;
 constexpr uint16_t kKinect2ProductId = 0x02D8;
 constexpr uint16_t kKinect2PreviewProductId = 0x02C4;
 
-// Interfaces and endpoints (spec 1.2, 1.3).
+// Interfaces and endpoints (docs/spec/kinect2-usb.md §1.2, 1.3).
 constexpr int kControlInterface = 0;
 constexpr int kDepthInterface = 1;
 constexpr uint8_t kCommandOutEndpoint = 0x02;
@@ -79,7 +79,7 @@ struct IsoPacketResult {
 // One completed transfer of a stream pool. For bulk, `data` is the bytes
 // received. For isochronous, `data` is the whole transfer buffer and packet i
 // starts at i * packet_stride whatever the actual lengths of earlier packets
-// (spec 4.1).
+// (docs/spec/kinect2-usb.md §4.1).
 struct CompletedTransfer {
   uint8_t endpoint = 0;
   TransferStatus status = TransferStatus::Completed;
@@ -127,7 +127,7 @@ class UsbDevice {
                                   unsigned timeout_ms) = 0;
 
   // wBytesPerInterval of an isochronous endpoint from its SuperSpeed
-  // companion descriptor in configuration 1 (spec 1.3).
+  // companion descriptor in configuration 1 (docs/spec/kinect2-usb.md §1.3).
   virtual Result<uint32_t> isoBytesPerInterval(int interface, int alt, uint8_t endpoint) = 0;
 
   // Allocates and submits a pool; completed transfers go to `callback` on
@@ -151,7 +151,7 @@ class UsbTransport {
   virtual std::vector<UsbDeviceInfo> enumerate() = 0;
 
   // Opens the Kinect v2 with this serial ("" = the first found), retrying
-  // a busy open and handling a reset that re-enumerates (spec 1.5 steps 1-3).
+  // a busy open and handling a reset that re-enumerates (docs/spec/kinect2-usb.md §1.5 steps 1-3).
   virtual Result<std::unique_ptr<UsbDevice>> open(const std::string& serial) = 0;
 };
 

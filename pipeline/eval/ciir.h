@@ -1,5 +1,5 @@
 #pragma once
-// Computational integral-imaging reconstruction (optics.md): the display's own
+// Computational integral-imaging reconstruction (docs/spec/optics.md §8): the display's own
 // ray geometry run backwards onto a plane at distance z_r. The output covers
 // the lens-array area as the viewer sees it (x right, y up, row 0 at the top).
 

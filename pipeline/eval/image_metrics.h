@@ -1,6 +1,6 @@
 #pragma once
 // Full-reference image metrics for judging EIAs and their reconstructions
-// (optics.md, "Computational reconstruction (CIIR) and PSNR").
+// (docs/spec/optics.md §8).
 
 #include <opencv2/core/mat.hpp>
 

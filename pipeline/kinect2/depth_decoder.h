@@ -1,5 +1,5 @@
 #pragma once
-// Kinect v2 depth decoding (spec kinect2-usb.md 4.4-4.5 and 5): ten raw
+// Kinect v2 depth decoding (docs/spec/kinect2-usb.md §4.4-4.5 and 5): ten raw
 // 11-bit sub-images -> depth in millimetres and IR amplitude.
 //
 // Stages: unpack and compand the nine used measurements, complex response per
@@ -50,7 +50,7 @@ struct DepthDecoderOptions {
 };
 
 // Radians of phase per unit of a P0 table entry: libfreenect2's (default)
-// and the exact 2*pi/65536 of the cross-check (spec 5.1, 8.3).
+// and the exact 2*pi/65536 of the cross-check (docs/spec/kinect2-usb.md §5.1, §8).
 inline constexpr double kP0PhaseScaleLibfreenect2 = 3.14159265358979323846 * 0.000031;
 inline constexpr double kP0PhaseScaleExact = 3.14159265358979323846 / 32768.0;
 

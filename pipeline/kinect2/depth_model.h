@@ -1,6 +1,6 @@
 #pragma once
-// The constants and per-pixel geometry of the Kinect v2 depth model (spec
-// kinect2-usb.md 5.1, 5.2, 5.6), shared by the decoder and by the simulated
+// The constants and per-pixel geometry of the Kinect v2 depth model (docs/spec/kinect2-usb.md
+// §5.1, 5.2, 5.6), shared by the decoder and by the simulated
 // device's encoder so both run the same model.
 
 #include <vector>

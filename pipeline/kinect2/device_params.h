@@ -1,6 +1,6 @@
 #pragma once
-// The Kinect v2's calibration responses as bytes (spec kinect2-usb.md
-// 2.5.5-2.5.7): depth intrinsics (92 bytes), the three P0 phase-offset tables
+// The Kinect v2's calibration responses as bytes (docs/spec/kinect2-usb.md
+// §2.5.5-2.5.7): depth intrinsics (92 bytes), the three P0 phase-offset tables
 // (at least 1 302 572 bytes) and the colour/registration parameters (12 981
 // bytes, packed: floats at odd offsets). Little-endian. Encoding writes the
 // fields we know and zeros elsewhere, so encode -> parse gives back exactly
@@ -21,7 +21,7 @@ struct DepthCameraParams {
   float fx, fy, cx, cy, k1, k2, p1, p2, k3;
 };
 
-// Registration model of spec 6 (polynomial in depth-pixel coordinates).
+// Registration model of docs/spec/kinect2-usb.md §6 (polynomial in depth-pixel coordinates).
 // mx/my in the response's order: x^3, y^3, x^2y, xy^2, x^2, y^2, xy, x, y, 1.
 struct ColorCameraParams {
   float color_f, color_cx, color_cy, shift_d, shift_m;

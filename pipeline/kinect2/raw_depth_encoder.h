@@ -1,7 +1,7 @@
 #pragma once
 // The Kinect v2 depth decoding model run backwards, for the simulated device:
 // a depth map and an amplitude map become the ten raw sub-images that
-// DepthDecoder turns back into that depth (spec kinect2-usb.md 4.4-5.6).
+// DepthDecoder turns back into that depth (docs/spec/kinect2-usb.md §4.4-5.6).
 //
 // Per pixel and frequency group: the phase the decoder expects at that depth
 // (inverting 5.6, the unwrapping of 5.5 and the P0 offsets), the group's

@@ -1,5 +1,5 @@
 #pragma once
-// Sizes of the Kinect v2 raw depth stream (spec kinect2-usb.md 4.1, 4.4): ten
+// Sizes of the Kinect v2 raw depth stream (docs/spec/kinect2-usb.md §4.1, 4.4): ten
 // 11-bit packed sub-images of 512 x 424 samples, each followed on the wire by
 // a 152-byte footer.
 

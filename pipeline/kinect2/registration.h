@@ -1,5 +1,5 @@
 #pragma once
-// Depth -> colour registration of the Kinect v2 (spec kinect2-usb.md 6): the
+// Depth -> colour registration of the Kinect v2 (docs/spec/kinect2-usb.md §6): the
 // polynomial model of the device's colour parameters, nearest-neighbour
 // undistortion of the depth image and a z-buffer that blacks out colour seen
 // only by the depth camera (occluded from the colour camera).

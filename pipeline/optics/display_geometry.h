@@ -1,5 +1,5 @@
 #pragma once
-// The lens array and panel of optics.md: lens centres, which panel pixel
+// The lens array and panel of docs/spec/optics.md §2-§4: lens centres, which panel pixel
 // belongs to which lens, the rays the display emits, and the central depth
 // plane. Display frame D: origin at the lens array's centre, x right, y up,
 // z toward the viewer; the lens array is z = 0 and the panel z = -g.

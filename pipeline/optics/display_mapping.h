@@ -1,5 +1,5 @@
 #pragma once
-// The camera-to-display map of optics.md:
+// The camera-to-display map of docs/spec/optics.md §6:
 //   x = s (X - X0),   y = -s (Y - Y0),   z = z_c - s_z (Z - Z0)
 // It keeps depth order (nearer the camera is nearer the viewer) and is a proper
 // rotation plus scaling, so nothing is mirrored.

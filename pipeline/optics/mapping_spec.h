@@ -1,6 +1,6 @@
 #pragma once
-// How camera space is mapped into display space (optics.md, "Camera to
-// display mapping"). Plain data filled from the configuration.
+// How camera space is mapped into display space (docs/spec/optics.md §6).
+// Plain data filled from the configuration.
 
 #include "pipeline/core/vec3.h"
 

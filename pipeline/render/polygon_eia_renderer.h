@@ -1,6 +1,6 @@
 #pragma once
 // Ray-traces the EIA of a polygon model: one ray per panel pixel through its
-// lens centre (optics.md, "Rays of the EIA"), traced in packets of 4 x 4
+// lens centre (docs/spec/optics.md §4), traced in packets of 4 x 4
 // pixels, with elemental images as the tiles of the thread pool.
 
 #include <vector>

@@ -5,13 +5,13 @@
 // The expected host calls live in host_call_script.h, the streams in
 // stream_pump.h.
 //
-//  - Answers every command of spec 2.4 with the documented layouts from
+//  - Answers every command of docs/spec/kinect2-usb.md §2.4 with the documented layouts from
 //    `Kinect2Content` (parameter pages, serial, firmware, status).
-//  - Checks the host: the bring-up, start, stop and close order of spec
-//    1.5-1.7 (a script of expected operations; the status poll may repeat;
+//  - Checks the host: the bring-up, start, stop and close order of docs/spec/kinect2-usb.md
+//    §1.5-1.7 (a script of expected operations; the status poll may repeat;
 //    a probe may read the firmware between open and start or close),
 //    and every request's fields (magic, sequence counting from 0, the
-//    max_response_length of spec 2.4, reserved = 0). Anything else is
+//    max_response_length of docs/spec/kinect2-usb.md §2.4, reserved = 0). Anything else is
 //    recorded as a protocol violation (violations()) and answered as the
 //    device would.
 //  - Streams, once the host has started streaming and submitted its pools,

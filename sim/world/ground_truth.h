@@ -1,6 +1,6 @@
 #pragma once
 // The reference EIA of a synthetic world: the same display rays as
-// PolygonEiaRenderer (optics.md, "Rays of the EIA"), traced against the
+// PolygonEiaRenderer (docs/spec/optics.md §4), traced against the
 // scene's exact geometry with its full-resolution textures instead of a
 // captured frame's mesh and colour image. With the mapping of a captured
 // frame (FrameResult::mapping) the two are comparable pixel for pixel.

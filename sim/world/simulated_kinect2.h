@@ -3,7 +3,8 @@
 // 0 = no depth) and colour (1920 x 1080 BGR) frames of a synthetic world,
 // ray-traced through a real unit's calibration (intrinsics, distortion,
 // depth-to-colour rotation and translation), with the noise and artefact
-// model of spec/kinect2-noise.md (sections 2, 4 and 9):
+// model of docs/spec/kinect2-noise.md (axial noise, flying pixels, invalid
+// pixels, and the order of the effects):
 //
 //  1. Ground truth per depth pixel: the ray unprojectRay(u, v) (distortion
 //     inverted) from the depth camera's centre; Z, the incidence angle theta

@@ -11,10 +11,11 @@
 
 namespace lenslet::test {
 
-// Pages of seeded bytes (sizes of spec 2.5), a seeded raw depth frame, a
+// Pages of seeded bytes (sizes of docs/spec/kinect2-usb.md §2.5), a seeded raw depth frame, a
 // 1920x1080 JPEG of `colour` (a gradient pattern when empty), mirrored as the
 // device sends it.
-sim::kinect2_usb_double::Kinect2Content kinect2TestContent(uint64_t seed, const cv::Mat& colour = {});
+sim::kinect2_usb_double::Kinect2Content kinect2TestContent(uint64_t seed,
+                                                           const cv::Mat& colour = {});
 
 // A scene the decoder can be checked against: a wall at 2000 mm with a box
 // at 1400 mm, amplitude 1500; parameter pages of the typical values and

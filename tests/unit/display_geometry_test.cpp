@@ -1,4 +1,4 @@
-// Every formula of optics.md against hand-computed cases.
+// Every formula of docs/spec/optics.md against hand-computed cases.
 
 #include "pipeline/optics/display_geometry.h"
 

@@ -385,8 +385,8 @@ TEST(SimWorldKinect, CameraFilesAreTheRealUnitsAndErrorsNameTheFile) {
 
 TEST(SimWorldKinect, NoiseSigmaMatchesTheSpecsWorkedValues) {
   const Kinect2SimSpec spec;
-  // spec/kinect2-noise.md, sec. 2: 1.3 / 1.7 / 2.7 / 4.3 mm at 1 / 2 / 3 / 4 m, theta = 0;
-  // at 1 m the angle term adds 0.4 mm at 60 deg and 2.5 mm at 75 deg.
+  // docs/spec/kinect2-noise.md, "Axial noise": 1.3 / 1.7 / 2.7 / 4.3 mm at 1 / 2 / 3 / 4 m, theta =
+  // 0; at 1 m the angle term adds 0.4 mm at 60 deg and 2.5 mm at 75 deg.
   EXPECT_NEAR(axialNoiseSigmaMm(spec, 1000, 0), 1.3, 0.05);
   EXPECT_NEAR(axialNoiseSigmaMm(spec, 2000, 0), 1.7, 0.05);
   EXPECT_NEAR(axialNoiseSigmaMm(spec, 3000, 0), 2.7, 0.05);

@@ -187,9 +187,10 @@ Runner addRenderCommand(CLI::App& app) {
                   "Depth plane z_c in mm (not a preset number) for the subject's centre; "
                   "default: the configuration's start preset")
       ->check(finiteNumber(-500.0, 500.0, false));
-  sub->add_option("--scale", o->scale,
-                  "Lateral scale: fill (subject fills the array) or paper (optics.md); "
-                  "default: the configuration's")
+  sub->add_option(
+         "--scale", o->scale,
+         "Lateral scale: fill (subject fills the array) or paper (docs/spec/optics.md §6); "
+         "default: the configuration's")
       ->check(CLI::IsMember({"fill", "paper"}));
   sub->add_option("--pickup", o->pickup, "Ray model: orthoscopic (default) or direct")
       ->check(CLI::IsMember({"orthoscopic", "direct"}));

@@ -7,7 +7,7 @@
 // base class runs one Debouncer per button (debouncer.h), a Timer for the
 // debouncers' deadlines, and the event queue, all on the event loop. So
 // every backend debounces the same way, and the GPIO backend can keep its
-// line fds in the event loop as the platform notes advise.
+// line fds in the event loop as docs/spec/platform.md §2 advises.
 //
 // Threads. The event loop calls start(), stop(), take() and polls eventFd().
 // A backend's raw-edge source is either an fd the loop polls (GPIO) or its
