@@ -1,7 +1,7 @@
 # Pure image and geometry code: no device access, no globals.
 file(GLOB_RECURSE LENSLET_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(lenslet_pipeline STATIC ${LENSLET_PIPELINE_SOURCES})
-target_include_directories(lenslet_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+lenslet_include_root(lenslet_pipeline PUBLIC pipeline)
 # Images are read and written through libpng and libjpeg-turbo
 # (camera/png_*, camera/jpeg_codec), not OpenCV's imgcodecs, whose GDAL,
 # x265, ICU and the rest would be most of lensletd's runtime closure

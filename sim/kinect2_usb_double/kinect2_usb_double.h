@@ -1,14 +1,17 @@
 #pragma once
-// A simulated Kinect v2 at the USB boundary: a UsbTransport with one device
-// behind it that follows docs spec kinect2-usb.md byte for byte.
+// A test double of the Kinect v2 at the USB boundary, for tests and
+// benchmarks (not the simulated camera of sim/world): a UsbTransport with
+// one device behind it that follows docs/spec/kinect2-usb.md byte for byte.
+// The expected host calls live in host_call_script.h, the streams in
+// stream_pump.h.
 //
-//  - Answers every command of spec 2.4 with the documented layouts from
+//  - Answers every command of docs/spec/kinect2-usb.md §2.4 with the documented layouts from
 //    `Kinect2Content` (parameter pages, serial, firmware, status).
-//  - Checks the host: the bring-up, start, stop and close order of spec
-//    1.5-1.7 (a script of expected operations; the status poll may repeat;
+//  - Checks the host: the bring-up, start, stop and close order of docs/spec/kinect2-usb.md
+//    §1.5-1.7 (a script of expected operations; the status poll may repeat;
 //    a probe may read the firmware between open and start or close),
 //    and every request's fields (magic, sequence counting from 0, the
-//    max_response_length of spec 2.4, reserved = 0). Anything else is
+//    max_response_length of docs/spec/kinect2-usb.md §2.4, reserved = 0). Anything else is
 //    recorded as a protocol violation (violations()) and answered as the
 //    device would.
 //  - Streams, once the host has started streaming and submitted its pools,
@@ -35,7 +38,7 @@
 #include "hal/kinect2/device_info.h"
 #include "hal/kinect2/usb_transport.h"
 
-namespace lenslet::sim::kinect2_usb {
+namespace lenslet::sim::kinect2_usb_double {
 
 struct Kinect2Content {
   std::string serial = "501185143042";
@@ -77,10 +80,10 @@ struct Kinect2Fault {
   uint32_t command_id = 0;
 };
 
-class SimulatedKinect2 final : public hal::kinect2::UsbTransport {
+class Kinect2UsbDouble final : public hal::kinect2::UsbTransport {
  public:
-  explicit SimulatedKinect2(Kinect2Content content);
-  ~SimulatedKinect2() override;
+  explicit Kinect2UsbDouble(Kinect2Content content);
+  ~Kinect2UsbDouble() override;
 
   std::vector<hal::kinect2::UsbDeviceInfo> enumerate() override;
   Result<std::unique_ptr<hal::kinect2::UsbDevice>> open(const std::string& serial) override;
@@ -105,4 +108,4 @@ class SimulatedKinect2 final : public hal::kinect2::UsbTransport {
   std::shared_ptr<State> state_;
 };
 
-}  // namespace lenslet::sim::kinect2_usb
+}  // namespace lenslet::sim::kinect2_usb_double
