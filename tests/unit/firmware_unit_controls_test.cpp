@@ -82,6 +82,8 @@ TEST(FirmwareUnitControls, ALongPressFiresOnlyTheLongAction) {
 }
 
 TEST(FirmwareUnitControls, ModeTogglesTheMethodAndALongModeFreezes) {
+  const ModelMethod configured = UnitConfig{}.method;
+  ASSERT_NE(configured, ModelMethod::Points);
   UnitControls controls{UnitConfig{}};
   controls.onButton(press("mode"));
   ControlChange c = controls.onButton(release("mode"));
@@ -90,7 +92,7 @@ TEST(FirmwareUnitControls, ModeTogglesTheMethodAndALongModeFreezes) {
   EXPECT_EQ(controls.method(), ModelMethod::Points);
   controls.onButton(press("mode"));
   controls.onButton(release("mode"));
-  EXPECT_EQ(controls.method(), ModelMethod::Polygon);
+  EXPECT_EQ(controls.method(), configured);  // back to the configured polygon method
 
   controls.onButton(press("mode"));
   c = controls.onButton(longPress("mode"));
@@ -98,20 +100,20 @@ TEST(FirmwareUnitControls, ModeTogglesTheMethodAndALongModeFreezes) {
   EXPECT_FALSE(c.method || c.preset);
   EXPECT_TRUE(controls.frozen());
   EXPECT_FALSE(controls.onButton(release("mode")).any());
-  EXPECT_EQ(controls.method(), ModelMethod::Polygon);  // the long press did not toggle it
+  EXPECT_EQ(controls.method(), configured);  // the long press did not toggle it
   controls.onButton(press("mode"));
   controls.onButton(longPress("mode"));
   EXPECT_FALSE(controls.frozen());
 }
 
-TEST(FirmwareUnitControls, ToggleFromEdgeAwarePolygonsGoesToPoints) {
+TEST(FirmwareUnitControls, ToggleGoesToPointsAndBackToTheConfiguredPolygonMethod) {
   UnitConfig config;
   config.method = ModelMethod::PolygonEdge;
   UnitControls controls(config);
   EXPECT_TRUE(controls.apply({UnitActionKind::ToggleMethod, 0}).method);
   EXPECT_EQ(controls.method(), ModelMethod::Points);
   controls.apply({UnitActionKind::ToggleMethod, 0});
-  EXPECT_EQ(controls.method(), ModelMethod::Polygon);
+  EXPECT_EQ(controls.method(), ModelMethod::PolygonEdge);
 }
 
 TEST(FirmwareUnitControls, UnboundButtonsAndOutOfRangePresetsChangeNothing) {

@@ -54,7 +54,9 @@ cv::Mat depthGrid(std::initializer_list<std::initializer_list<float>> rows) {
 
 GridMesh build(const cv::Mat& depth, bool edge_aware, double edge_depth_ratio = 0.03) {
   const DepthRayTable rays(smallCamera());
-  MappingSpec range;  // 500 .. 4500 mm
+  MappingSpec range;  // the paper's working range, named: the kiosk default's far limit is 2 m
+  range.near_mm = 500;
+  range.far_mm = 4500;
   MeshSpec spec;
   spec.edge_depth_ratio = edge_depth_ratio;
   GridMesh mesh;

@@ -13,6 +13,14 @@ namespace lenslet {
 namespace {
 
 // A pinhole camera, fx = fy = 100, principal point at (cx, cy).
+// The paper's working range, named (the kiosk default's far limit is 2 m).
+MappingSpec paperRange() {
+  MappingSpec spec;
+  spec.near_mm = 500;
+  spec.far_mm = 4500;
+  return spec;
+}
+
 Intrinsics pinhole(int width, int height, double cx, double cy) {
   Intrinsics c;
   c.width = width;
@@ -39,7 +47,7 @@ TEST(MeasureSubject, StatisticsOfTheValidSampledPoints) {
   depth.at<float>(4, 2) = 1100;  // (0, 22)
   depth.at<float>(4, 4) = 3000;  // (60, 60)
   const DepthRayTable rays(camera);
-  const std::optional<SubjectStats> stats = measureSubject(depth, rays, MappingSpec{});
+  const std::optional<SubjectStats> stats = measureSubject(depth, rays, paperRange());
   ASSERT_TRUE(stats.has_value());
   EXPECT_EQ(stats->valid_points, 6u);
   // Six values, nearest rank: the 2 % and 98 % percentiles are the smallest
@@ -62,7 +70,7 @@ TEST(MeasureSubject, TheWorkingRangeDecidesWhatCounts) {
   depth.at<float>(2, 2) = 1500;
   depth.at<float>(2, 4) = 2000;
   const DepthRayTable rays(camera);
-  MappingSpec spec;
+  MappingSpec spec = paperRange();
   spec.near_mm = 1600;
   const std::optional<SubjectStats> stats = measureSubject(depth, rays, spec);
   ASSERT_TRUE(stats.has_value());
@@ -86,7 +94,7 @@ TEST(MeasureSubject, OneOutlierAtEachEndLiesOutsideThePercentiles) {
   depth.at<float>(0, 10) = 600;
   depth.at<float>(0, 90) = 4000;
   const DepthRayTable rays(camera);
-  const std::optional<SubjectStats> stats = measureSubject(depth, rays, MappingSpec{});
+  const std::optional<SubjectStats> stats = measureSubject(depth, rays, paperRange());
   ASSERT_TRUE(stats.has_value());
   EXPECT_EQ(stats->valid_points, 51u);
   EXPECT_DOUBLE_EQ(stats->lo_mm.z, 1000.0);
