@@ -1,8 +1,19 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-file(GLOB LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+# The unit tests mirror the source tree: tests/<module>/ holds the tests of
+# <module>/ (pipeline/render, hal/kms, sim/world, firmware, config, ...),
+# tests/hal/ the conformance suites every backend of an interface passes,
+# tests/across/ what crosses modules (real frames end to end, parser bounds).
+file(GLOB_RECURSE LENSLET_UNIT_TEST_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/across/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/config/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/firmware/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/hal/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/pipeline/*_test.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/sim/*_test.cpp)
+file(GLOB LENSLET_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+list(APPEND LENSLET_UNIT_TEST_SOURCES ${LENSLET_TEST_SUPPORT_SOURCES})
 add_executable(lenslet_unit_tests ${LENSLET_UNIT_TEST_SOURCES})
 lenslet_include_root(lenslet_unit_tests PRIVATE tests/support)
 target_link_libraries(lenslet_unit_tests PRIVATE lenslet_pipeline lenslet_config
