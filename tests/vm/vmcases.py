@@ -40,21 +40,31 @@ FONTS = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"]
 REPLAY = "[camera.replay]\nstall_timeout_ms = 5000\n"
 
 
+def edited(text, pattern, replacement):
+    """`text` with the first line matching `pattern` (a regex) replaced. The
+    shipped file changing under the harness fails loudly: a silent miss let
+    the guest render another method than the offline EIA."""
+    result, n = re.subn(pattern, replacement, text, count=1, flags=re.M)
+    if n != 1:
+        raise Fail("config/lenslet.toml has no line matching %r any more" % pattern)
+    return result
+
+
 def unit_config(camera=None, buttons="sim", extra=""):
     """The shipped configuration (config/lenslet.toml) with other backends."""
     with open(os.path.join(ROOT, "config", "lenslet.toml")) as f:
         text = f.read()
-    text = text.replace('method = "polygon"', 'method = "%s"' % METHOD, 1)
-    text = text.replace('embree_isa = "auto"', 'embree_isa = "%s"' % EMBREE_ISA, 1)
+    text = edited(text, r'^method = "[a-z-]+"', 'method = "%s"' % METHOD)
+    text = edited(text, r'^embree_isa = "auto"', 'embree_isa = "%s"' % EMBREE_ISA)
     # Under TCG the guest runs some 50 times slower than a unit: a frame may
     # take seconds, and so may a flip's event.
-    text = text.replace("watchdog_frame_age_ms = 2000", "watchdog_frame_age_ms = 600000", 1)
-    text = text.replace("flip_timeout_ms = 1000 ", "flip_timeout_ms = 20000", 1)
+    text = edited(text, r"^watchdog_frame_age_ms = 2000", "watchdog_frame_age_ms = 600000")
+    text = edited(text, r"^flip_timeout_ms = 1000 ", "flip_timeout_ms = 20000 ")
     # One render thread, so that the event loop keeps a vCPU of its own.
-    text = text.replace("threads = 0\n", "threads = 1\n", 1)
+    text = edited(text, r"^threads = 0$", "threads = 1")
     if camera:
-        text = text.replace('[camera]\nbackend = "kinect2"', '[camera]\nbackend = "%s"' % camera, 1)
-    text = text.replace('[buttons]\nbackend = "gpiod"', '[buttons]\nbackend = "%s"' % buttons, 1)
+        text = edited(text, r'^\[camera\]\nbackend = "kinect2"', '[camera]\nbackend = "%s"' % camera)
+    text = edited(text, r'^\[buttons\]\nbackend = "gpiod"', '[buttons]\nbackend = "%s"' % buttons)
     return text + "\n" + extra
 
 
@@ -295,10 +305,29 @@ def case_kms(ctx, out, vm):
     session.check(re.search(r"button preset3 press: preset far \(53 mm\)", log), "the log shows the press of preset3 choosing far (53 mm)")
     c = counters(log)
     # A second non-blocking commit while one is in flight is refused by the
-    # kernel (EBUSY), so no commit failure also says one flip at a time.
-    session.check(c is not None and c[0] >= 4 and c[2] == 0,
-                  "at least 4 flips, no commit failure (one flip in flight) in the exit counters "
-                  "(flips, replaced, failures: %s)" % (c,))
+    # kernel (EBUSY) and logged; the commit failures that the exit counters
+    # count are the presents refused while the connector was off (not logged:
+    # the service already says it is unplugged).
+    session.check(c is not None and c[0] >= 4, "at least 4 flips in the exit counters (flips, "
+                  "replaced, failures: %s)" % (c,))
+    session.check(not re.search(r"flip to frame \d+ failed", log),
+                  "no flip refused by the kernel (one flip in flight)")
+    # Losing the mode (the connector forced off through sysfs, then detected again).
+    session.check(re.search(r"panel disconnected", log) and
+                  "display: unplugged; waiting for it to return" in log,
+                  "with the connector off, the log says the panel is disconnected")
+    session.check(re.search(r"panel back, mode 3840x2160@\S+ set again", log) and
+                  "display: back; mode set again" in log,
+                  "with the connector detected again, the log says 3840x2160 was set again")
+    back = os.path.join(out, "kms-back.ppm")
+    if os.path.exists(back):
+        kept_png(out, "kms-back")
+        bad, worst = compare_region(read_ppm(back), x0, y0, eia, ctx.args.tolerance)
+        session.check(bad == 0, "after the mode is set again, the lens-array region equals the "
+                      "offline EIA (tolerance %d): %d pixels differ, largest difference %d" %
+                      (ctx.args.tolerance, bad, worst))
+    else:
+        session.check(False, "a screendump after the mode is set again")
     # After the stop, the console is back: the screen is what it was before
     # lensletd started (fbcon), not its last frame.
     before = os.path.join(out, "kms-before.ppm")
