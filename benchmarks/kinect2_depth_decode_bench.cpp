@@ -3,8 +3,8 @@
 #include <benchmark/benchmark.h>
 
 #include "pipeline/kinect2/depth_decoder.h"
-#include "pipeline/kinect2/raw_depth_layout.h"
 #include "pipeline/kinect2/raw_depth_encoder.h"
+#include "pipeline/kinect2/raw_depth_layout.h"
 
 namespace lenslet::kinect2 {
 namespace {

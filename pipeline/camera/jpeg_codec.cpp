@@ -73,7 +73,8 @@ Result<std::vector<uint8_t>> encodeJpeg(const cv::Mat& image, int quality) {
   unsigned char* out = nullptr;
   unsigned long out_size = 0;
   if (tjCompress2(handle.get(), image.data, image.cols, static_cast<int>(image.step), image.rows,
-                  format, &out, &out_size, grey ? TJSAMP_GRAY : TJSAMP_420, quality, TJFLAG_ACCURATEDCT) != 0) {
+                  format, &out, &out_size, grey ? TJSAMP_GRAY : TJSAMP_420, quality,
+                  TJFLAG_ACCURATEDCT) != 0) {
     tjFree(out);
     return Error::io(fmt::format("JPEG encoding failed: {}", tjGetErrorStr2(handle.get())));
   }

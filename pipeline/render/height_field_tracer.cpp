@@ -672,9 +672,9 @@ struct VertexRow {
       for (unsigned m = (kept0 | kept1) & lanes & ~bounded_bits; m != 0; m &= m - 1) {
         unboundedCell(x0 + __builtin_ctz(m), y);
       }
-      unsigned todo = ((hit0 & kept0) | (hit1 & kept1)) & lanes;
-      for (; todo != 0; todo &= todo - 1) {
-        const int i = __builtin_ctz(todo);
+      unsigned cells_to_test = ((hit0 & kept0) | (hit1 & kept1)) & lanes;
+      for (; cells_to_test != 0; cells_to_test &= cells_to_test - 1) {
+        const int i = __builtin_ctz(cells_to_test);
         const int x = x0 + i;
         const float q[8] = {a.qx0[i], a.qy0[i], a.qx1[i], a.qy1[i],
                             b.qx1[i], b.qy1[i], b.qx0[i], b.qy0[i]};

@@ -12,37 +12,13 @@
 #include "pipeline/camera/frame_io.h"
 #include "pipeline/eval/ciir.h"
 #include "pipeline/render/frame_renderer.h"
+#include "tests/support/sample_frame_params.h"
 
 namespace lenslet {
 namespace {
 
-struct RealFrame {
-  const char* name;
-  const char* camera;
-  const char* depth;
-  double units_per_metre;
-  const char* color;
-};
-
-const RealFrame kFrames[] = {
-    {"kinect2-overhead", "kinect2-overhead.toml", "kinect2-overhead/depth_0_mm.png", 1000,
-     "kinect2-overhead/color_0.png"},
-    {"pcl-milk-carton", "pcl-milk-carton.toml", "pcl-milk-carton/depth_mm.png", 1000,
-     "pcl-milk-carton/color.png"},
-    {"tum-fr3-office", "tum-fr3-office.toml", "tum-fr3-office/depth.png", 5000,
-     "tum-fr3-office/color.png"},
-};
-
-// Names the frame in test output instead of dumping its bytes.
-void PrintTo(const RealFrame& f, std::ostream* os) {
-  *os << f.name;
-}
-
-RgbdFrame load(const RealFrame& f) {
-  const std::string data = std::string(LENSLET_TEST_DATA_DIR) + "/rgbd/";
-  auto camera = loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/" + f.camera);
-  EXPECT_TRUE(camera.ok()) << (camera.ok() ? "" : camera.error().message);
-  auto frame = loadRgbdFrame(*camera, data + f.depth, f.units_per_metre, data + f.color);
+RgbdFrame load(const SampleFrame& f) {
+  auto frame = loadSampleFrame(f);
   EXPECT_TRUE(frame.ok()) << (frame.ok() ? "" : frame.error().message);
   return std::move(frame).value();
 }
@@ -58,7 +34,7 @@ double emptyFraction(const cv::Mat& eia) {
   return static_cast<double>(empty) / static_cast<double>(eia.total());
 }
 
-class RealFrames : public ::testing::TestWithParam<RealFrame> {};
+class RealFrames : public ::testing::TestWithParam<SampleFrame> {};
 
 TEST_P(RealFrames, RenderInEveryMethodAndThePointCloudHasFarMoreHoles) {
   const RgbdFrame frame = load(GetParam());
@@ -96,14 +72,7 @@ TEST_P(RealFrames, RenderInEveryMethodAndThePointCloudHasFarMoreHoles) {
   EXPECT_GT(empty[2] - empty[0], 0.08);
 }
 
-INSTANTIATE_TEST_SUITE_P(TestData, RealFrames, ::testing::ValuesIn(kFrames),
-                         [](const ::testing::TestParamInfo<RealFrame>& param_info) {
-                           std::string n = param_info.param.name;
-                           for (char& c : n) {
-                             c = c == '-' ? '_' : c;
-                           }
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(TestData, RealFrames, sampleFrameParams(), sampleFrameTestName);
 
 }  // namespace
 }  // namespace lenslet

@@ -1,3 +1,5 @@
+#include "config/unit_config.h"
+
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -9,8 +11,6 @@
 #include <vector>
 
 #include <gtest/gtest.h>
-
-#include "config/unit_config.h"
 
 namespace lenslet {
 namespace {

@@ -3,6 +3,8 @@
 // the cap over failed starts in a row, start over once the camera streams
 // or its backend reports it lost, and only device errors are retried.
 
+#include "firmware/camera_supervisor.h"
+
 #include <cstdint>
 #include <deque>
 #include <string>
@@ -10,7 +12,6 @@
 #include <gtest/gtest.h>
 
 #include "config/unit_config.h"
-#include "firmware/camera_supervisor.h"
 #include "hal/clock.h"
 #include "hal/depth_camera.h"
 

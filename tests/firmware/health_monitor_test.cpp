@@ -4,6 +4,8 @@
 // stalled flips and for a stalled camera, and never come before READY=1),
 // READY once, STATUS= text and the frame rate.
 
+#include "firmware/health_monitor.h"
+
 #include <algorithm>
 #include <cstdint>
 #include <functional>
@@ -16,7 +18,6 @@
 #include <gtest/gtest.h>
 
 #include "config/unit_config.h"
-#include "firmware/health_monitor.h"
 #include "firmware/notifier.h"
 #include "hal/clock.h"
 

@@ -4,6 +4,8 @@
 // holds the EIA in its rectangle beside the status area, every K-th frame
 // is dumped, and a failed commit is a fault until a flip succeeds.
 
+#include "firmware/panel_presenter.h"
+
 #include <algorithm>
 #include <cstdint>
 #include <filesystem>
@@ -16,7 +18,6 @@
 #include <unistd.h>
 
 #include "config/unit_config.h"
-#include "firmware/panel_presenter.h"
 #include "firmware/status_panel.h"
 #include "hal/clock.h"
 #include "sim/hal/sim_display.h"

@@ -5,6 +5,8 @@
 // reported without stopping the worker. No timing: the test waits on the
 // worker's fd.
 
+#include "firmware/render_worker.h"
+
 #include <algorithm>
 #include <cstdint>
 #include <optional>
@@ -18,7 +20,6 @@
 #include <poll.h>
 
 #include "config/unit_config.h"
-#include "firmware/render_worker.h"
 #include "firmware/unit_controls.h"
 #include "pipeline/depth/temporal_depth_filter.h"
 #include "pipeline/optics/display_geometry.h"

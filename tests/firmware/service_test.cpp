@@ -3,6 +3,8 @@
 // the status panel shows the active preset, contact bounce counts once, and
 // a stalled camera stops the watchdog and shows on the panel.
 
+#include "firmware/service.h"
+
 #include <algorithm>
 #include <cstdint>
 #include <memory>
@@ -18,7 +20,6 @@
 #include "config/unit_config.h"
 #include "firmware/devices.h"
 #include "firmware/notifier.h"
-#include "firmware/service.h"
 #include "firmware/status_panel.h"
 #include "firmware/text_renderer.h"
 #include "hal/clock.h"

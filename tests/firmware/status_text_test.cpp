@@ -3,12 +3,13 @@
 // with its reason and retry countdown while it is away, and one line per
 // fault, with the fault lines marked.
 
+#include "firmware/status_text.h"
+
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-#include "firmware/status_text.h"
 #include "hal/clock.h"
 
 namespace lenslet::firmware {

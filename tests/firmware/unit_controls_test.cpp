@@ -4,12 +4,13 @@
 // and freezes on a long one): what changes on each event, wrap-around, and
 // what a reload keeps.
 
+#include "firmware/unit_controls.h"
+
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "config/unit_config.h"
-#include "firmware/unit_controls.h"
 #include "hal/buttons.h"
 
 namespace lenslet::firmware {

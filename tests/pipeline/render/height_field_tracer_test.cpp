@@ -17,6 +17,7 @@
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
 #include "pipeline/render/frame_renderer.h"
+#include "tests/support/sample_frame_params.h"
 #include "tests/support/synthetic_frames.h"
 
 namespace lenslet {
@@ -254,35 +255,11 @@ TEST(PolygonEiaTracers, HeightFieldGivesEmbreesEiaOnAnAnalyticFrame) {
   }
 }
 
-struct RealFrame {
-  const char* name;
-  const char* camera;
-  const char* depth;
-  double units_per_metre;
-  const char* color;
-};
-
-const RealFrame kFrames[] = {
-    {"kinect2-overhead", "kinect2-overhead.toml", "kinect2-overhead/depth_0_mm.png", 1000,
-     "kinect2-overhead/color_0.png"},
-    {"pcl-milk-carton", "pcl-milk-carton.toml", "pcl-milk-carton/depth_mm.png", 1000,
-     "pcl-milk-carton/color.png"},
-    {"tum-fr3-office", "tum-fr3-office.toml", "tum-fr3-office/depth.png", 5000,
-     "tum-fr3-office/color.png"},
-};
-
-void PrintTo(const RealFrame& f, std::ostream* os) {
-  *os << f.name;
-}
-
-class RealFramesTracers : public ::testing::TestWithParam<RealFrame> {};
+class RealFramesTracers : public ::testing::TestWithParam<SampleFrame> {};
 
 TEST_P(RealFramesTracers, HeightFieldGivesEmbreesHits) {
-  const RealFrame& f = GetParam();
-  const std::string data = std::string(LENSLET_TEST_DATA_DIR) + "/rgbd/";
-  auto camera = loadCameraFile(std::string(LENSLET_SOURCE_DIR) + "/config/cameras/" + f.camera);
-  ASSERT_TRUE(camera.ok()) << (camera.ok() ? "" : camera.error().message);
-  auto frame = loadRgbdFrame(*camera, data + f.depth, f.units_per_metre, data + f.color);
+  const SampleFrame& f = GetParam();
+  auto frame = loadSampleFrame(f);
   ASSERT_TRUE(frame.ok()) << (frame.ok() ? "" : frame.error().message);
   MappingSpec mapping;
   mapping.near_mm = 400;
@@ -290,14 +267,7 @@ TEST_P(RealFramesTracers, HeightFieldGivesEmbreesHits) {
   expectSameHits(*frame, mapping, f.name);
 }
 
-INSTANTIATE_TEST_SUITE_P(TestData, RealFramesTracers, ::testing::ValuesIn(kFrames),
-                         [](const ::testing::TestParamInfo<RealFrame>& param_info) {
-                           std::string n = param_info.param.name;
-                           for (char& c : n) {
-                             c = c == '-' ? '_' : c;
-                           }
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(TestData, RealFramesTracers, sampleFrameParams(), sampleFrameTestName);
 
 }  // namespace
 }  // namespace lenslet
