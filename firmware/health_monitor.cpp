@@ -52,14 +52,20 @@ std::string statusNotification(const StatusSnapshot& snapshot, bool ready_sent) 
 }
 
 std::string countersLine(const hal::CameraStats& camera, uint64_t frozen_skipped,
-                         const RenderWorkerStats& render, const hal::DisplayStats& display) {
-  return fmt::format(
+                         const RenderWorkerStats& render, const hal::DisplayStats& display,
+                         std::string_view backend) {
+  std::string line = fmt::format(
       "counters: camera {} received, {} dropped (consumer slow), {} missing in {} gaps, {} "
       "stalls, {} disconnects, {} held back while frozen; render {} done, {} replaced, {} "
       "failed; display {} flips, {} replaced, {} commit failures",
       camera.received, camera.dropped_in_mailbox, camera.frames_missing, camera.sequence_gaps,
       camera.stalls, camera.disconnects, frozen_skipped, render.rendered, render.replaced,
       render.failed, display.flips, display.replaced, display.commit_failures);
+  if (!backend.empty()) {
+    line += "; ";
+    line += backend;
+  }
+  return line;
 }
 
 HealthMonitor::HealthMonitor(hal::Clock& clock, Notifier& notifier, const ServiceSpec& spec)

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "config/unit_config.h"
 #include "firmware/notifier.h"
@@ -47,9 +48,11 @@ bool alive(const Liveness& state, int64_t now_ns, int64_t frame_age_limit_ns);
 // sent yet an EXTEND_TIMEOUT_USEC= line.
 std::string statusNotification(const StatusSnapshot& snapshot, bool ready_sent);
 
-// The counters line of the log.
+// The counters line of the log. `backend` is the camera backend's own
+// counters (DepthCamera::backendCounters()), appended when not empty.
 std::string countersLine(const hal::CameraStats& camera, uint64_t frozen_skipped,
-                         const RenderWorkerStats& render, const hal::DisplayStats& display);
+                         const RenderWorkerStats& render, const hal::DisplayStats& display,
+                         std::string_view backend = {});
 
 class HealthMonitor {
  public:

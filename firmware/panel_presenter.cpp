@@ -236,13 +236,17 @@ hal::DisplayLink PanelPresenter::checkLink() {
     case hal::DisplayLink::Connected:
       break;
     case hal::DisplayLink::Disconnected:
-      if (fault_.find("unplugged") == std::string::npos) {
+      // Said once per unplugging: the failed commits in between replace the
+      // fault's text, so the text cannot tell whether it was said.
+      if (!unplugged_) {
         logWarning("display: unplugged; waiting for it to return");
       }
+      unplugged_ = true;
       fault_ = "display: unplugged";
       break;
     case hal::DisplayLink::Restored:
       logInfo("display: back; mode set again");
+      unplugged_ = false;
       fault_.clear();
       in_flight_.clear();
       break;

@@ -144,6 +144,7 @@ class PanelPresenter {
   uint64_t next_sequence_ = 0;
   std::map<uint64_t, PanelRecord> in_flight_;  // by display sequence
   std::string fault_;
+  bool unplugged_ = false;  // checkLink() found the panel gone and has not seen it return
   int64_t last_flip_ns_ = 0;
   uint64_t presented_ = 0;  // flips that showed a newly rendered EIA
 };

@@ -384,7 +384,8 @@ void Service::onStatusTimer() {
 }
 
 std::string Service::counters() const {
-  return countersLine(camera_->stats(), frozen_skipped_, worker_->stats(), display_->stats());
+  return countersLine(camera_->stats(), frozen_skipped_, worker_->stats(), display_->stats(),
+                      camera_->backendCounters());
 }
 
 // --- signals and reload -----------------------------------------------------

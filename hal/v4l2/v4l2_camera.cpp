@@ -7,6 +7,7 @@
 #include <string>
 #include <utility>
 
+#include <fmt/format.h>
 #include <poll.h>
 
 #include "hal/settings_reader.h"
@@ -75,6 +76,14 @@ V4l2Camera::~V4l2Camera() {
 V4l2Counts V4l2Camera::counts() const {
   const std::lock_guard lock(counts_mutex_);
   return counts_;
+}
+
+std::string V4l2Camera::backendCounters() const {
+  const V4l2Counts c = counts();
+  return fmt::format(
+      "v4l2 {} paired, {} depth and {} colour unpaired, {} corrupt, {} skipped (reader slow), {} "
+      "reconnect attempts",
+      c.paired, c.unpaired_depth, c.unpaired_color, c.corrupt, c.skipped, c.reconnect_attempts);
 }
 
 void V4l2Camera::publishCounts() {

@@ -88,6 +88,7 @@ class V4l2Camera final : public DepthCamera {
 
   // Runs on: any thread.
   V4l2Counts counts() const;
+  std::string backendCounters() const override;
 
  protected:
   Status startDevice() override;

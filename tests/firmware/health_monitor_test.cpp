@@ -293,6 +293,8 @@ TEST(FirmwareHealth, CountersLineNamesEveryCounter) {
             "counters: camera 1 received, 2 dropped (consumer slow), 3 missing in 4 gaps, 5 "
             "stalls, 6 disconnects, 7 held back while frozen; render 8 done, 9 replaced, 10 "
             "failed; display 11 flips, 12 replaced, 13 commit failures");
+  EXPECT_EQ(countersLine(camera, 7, render, display, "v4l2 14 paired"),
+            countersLine(camera, 7, render, display) + "; v4l2 14 paired");
 }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include "firmware/status_panel.h"
 #include "hal/clock.h"
 #include "sim/hal/sim_display.h"
+#include "tests/support/log_capture.h"
 
 namespace lenslet::firmware {
 namespace {
@@ -217,6 +218,74 @@ TEST(FirmwarePanelPresenter, AMovedEiaRectangleDropsTheHeldEia) {
   EXPECT_EQ(cv::countNonZero(white), 0);
   EXPECT_EQ(cv::norm(rig.shown[1].panel(cv::Rect(100, 50, 280, 280)), cv::NORM_INF), 0.0);
   EXPECT_EQ(rig.shown[1].info.eia_rect, cv::Rect(100, 50, 280, 280));
+}
+
+// A panel whose cable the test pulls: commits fail while it is away, and a
+// flip completes as soon as it is committed.
+class UnpluggablePanel final : public hal::Display {
+ public:
+  hal::DisplayLink link = hal::DisplayLink::Connected;
+
+  std::vector<hal::DisplayMode> modes() const override {
+    return {{1600, 900, 60.0, hal::modeName(1600, 900, 60.0), true}};
+  }
+  int eventFd() const override { return -1; }
+  hal::DisplayLink checkLink() override { return link; }
+
+ protected:
+  Status setModeDevice(const hal::DisplayMode&) override { return Ok{}; }
+  Status commitDevice(const cv::Mat&, uint64_t) override {
+    if (link == hal::DisplayLink::Disconnected) {
+      return Error::device("commit: no such device");
+    }
+    committed_ = true;
+    return Ok{};
+  }
+  std::optional<int64_t> takeCompletedFlipDevice() override {
+    if (!committed_) {
+      return std::nullopt;
+    }
+    committed_ = false;
+    return ++flips_ * 16'666'667;
+  }
+
+ private:
+  bool committed_ = false;
+  int64_t flips_ = 0;
+};
+
+TEST(FirmwarePanelPresenter, AnUnpluggedPanelIsReportedOncePerUnplugging) {
+  testing::LogCapture log;
+  hal::SimulatedClock clock;
+  UnpluggablePanel panel;
+  PanelPresenter presenter(panel, clock, smallUnit(), {}, 0);
+  ASSERT_TRUE(presenter.setUp());
+  const auto unplugWarnings = [&log] {
+    const std::vector<std::string> all = log.messages("lensletd");
+    return std::count(all.begin(), all.end(), "display: unplugged; waiting for it to return");
+  };
+
+  panel.link = hal::DisplayLink::Disconnected;
+  for (int second = 0; second < 5; ++second) {
+    // The service's loop: a link check, then a refresh that the panel refuses.
+    presenter.checkLink();
+    EXPECT_TRUE(presenter.present(false, kStatus, false).commit_failed);
+  }
+  EXPECT_EQ(unplugWarnings(), 1);
+  EXPECT_EQ(presenter.fault().rfind("display: ", 0), 0u) << presenter.fault();
+
+  panel.link = hal::DisplayLink::Restored;
+  presenter.checkLink();
+  EXPECT_EQ(presenter.fault(), "");
+  panel.link = hal::DisplayLink::Connected;
+  EXPECT_FALSE(presenter.present(false, kStatus, false).commit_failed);
+
+  // Pulled again: said again, once.
+  panel.link = hal::DisplayLink::Disconnected;
+  presenter.checkLink();
+  presenter.present(false, kStatus, false);
+  presenter.checkLink();
+  EXPECT_EQ(unplugWarnings(), 2);
 }
 
 }  // namespace

@@ -130,6 +130,11 @@ class DepthCamera {
   CameraState state() const;
   CameraStats stats() const;
 
+  // The backend's own counters for the service's counters line, e.g.
+  // "v4l2 120 paired, 3 skipped (reader slow)"; empty if it keeps none.
+  // Runs on: any thread.
+  virtual std::string backendCounters() const { return {}; }
+
   // Runs on: any thread (fixed at construction).
   const CameraOptions& options() const { return options_; }
 

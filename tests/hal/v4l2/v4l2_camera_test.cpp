@@ -1,3 +1,5 @@
+#include "hal/v4l2/v4l2_camera.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -11,6 +13,7 @@
 #include <variant>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -23,7 +26,6 @@
 #include "hal/v4l2/frame_pairer.h"
 #include "hal/v4l2/linux_v4l2_device.h"
 #include "hal/v4l2/v4l2_backend.h"
-#include "hal/v4l2/v4l2_camera.h"
 #include "hal/v4l2/v4l2_negotiation.h"
 #include "hal/v4l2/v4l2_pixels.h"
 #include "tests/support/fake_v4l2_device.h"
@@ -418,6 +420,11 @@ TEST(HalV4l2Camera, ADriverFasterThanTheReaderDoesNotStarveTheOtherNode) {
   const V4l2Counts counts = rig.camera->counts();
   EXPECT_EQ(counts.unpaired_depth + counts.unpaired_color, 0u);
   EXPECT_GE(counts.skipped, 2 * 3 * seen.frames.size());  // three older buffers a node a round
+  // The service's counters line carries them.
+  const std::string line = rig.camera->backendCounters();
+  EXPECT_NE(line.find(fmt::format("v4l2 {} paired", counts.paired)), std::string::npos) << line;
+  EXPECT_NE(line.find(fmt::format("{} skipped (reader slow)", counts.skipped)), std::string::npos)
+      << line;
 }
 
 TEST(HalV4l2Camera, FrameCarriesDepthInMillimetresBgrColourAndTheModel) {
