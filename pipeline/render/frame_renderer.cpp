@@ -29,7 +29,9 @@ FrameRenderer::FrameRenderer(const DisplaySpec& display, const MappingSpec& mapp
       mesh_spec_(mesh),
       render_spec_(render),
       pool_(pool),
-      scene_(pool.threadCount(), build, render.embree_isa),
+      scene_(render.tracer == Tracer::Embree
+                 ? std::make_unique<RayScene>(pool.threadCount(), build, render.embree_isa)
+                 : nullptr),
       height_(TracerLoops::Auto),
       polygon_(display_, render),
       points_(display_, render) {}
@@ -74,12 +76,12 @@ FrameResult FrameRenderer::render(const RgbdFrame& frame, ModelMethod method,
   } else {
     result.triangles = mesh_.triangleCount();
     t = Clock::now();
-    const PacketTracer* tracer = &scene_;
-    if (render_spec_.tracer == Tracer::HeightField) {
-      height_.setMesh(mesh_);
-      tracer = &height_;
+    const PacketTracer* tracer = &height_;
+    if (scene_) {
+      scene_->setMesh(mesh_);
+      tracer = scene_.get();
     } else {
-      scene_.setMesh(mesh_);
+      height_.setMesh(mesh_);
     }
     result.timings.build_ms = msSince(t);
     result.render = polygon_.render(*tracer, mesh_, color, pool_, eia);

@@ -1,8 +1,8 @@
 #pragma once
 // One RGB-D frame to one EIA: mapping, model (mesh or points), acceleration
 // structure, rays and shading. Holds everything that lives across frames (ray
-// table, Embree scene, buffers) so that a video stream allocates nothing per
-// frame once warm.
+// table, tracer, buffers) so that a video stream allocates nothing per frame
+// once warm.
 
 #include <memory>
 #include <optional>
@@ -46,8 +46,10 @@ struct FrameResult {
 
 class FrameRenderer {
  public:
-  // The pool's thread count also sets the Embree device's, so the two never
-  // compete for cores.
+  // With Tracer::Embree, the pool's thread count also sets the Embree
+  // device's, so the two never compete for cores. With Tracer::HeightField
+  // no Embree device is made at all (it would start a TBB worker thread),
+  // so the pool's threads are the only ones the renderer has.
   FrameRenderer(const DisplaySpec& display, const MappingSpec& mapping, const MeshSpec& mesh,
                 const RenderSpec& render, ThreadPool& pool,
                 BuildQuality build = BuildQuality::Refit);
@@ -65,6 +67,9 @@ class FrameRenderer {
   // The ray pass's hits of the last polygon frame.
   const std::vector<PixelHit>& hits() const { return polygon_.hits(); }
   Tracer tracer() const { return render_spec_.tracer; }
+  // Whether this renderer made an Embree device and scene (Tracer::Embree
+  // only).
+  bool hasEmbreeScene() const { return scene_ != nullptr; }
 
  private:
   DisplayGeometry display_;
@@ -72,8 +77,8 @@ class FrameRenderer {
   MeshSpec mesh_spec_;
   RenderSpec render_spec_;
   ThreadPool& pool_;
-  RayScene scene_;            // Embree: Tracer::Embree
-  HeightFieldTracer height_;  // Tracer::HeightField
+  std::unique_ptr<RayScene> scene_;  // Embree: Tracer::Embree only
+  HeightFieldTracer height_;         // Tracer::HeightField
   PolygonEiaRenderer polygon_;
   PointCloudEiaRenderer points_;
   std::unique_ptr<DepthRayTable> rays_;

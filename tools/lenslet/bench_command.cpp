@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 #include <unistd.h>
 
@@ -145,6 +146,10 @@ int runBench(const BenchOptions& o) {
   // Kinect v2's 1920 x 1080 with matching intrinsics, so that shading samples
   // a full-resolution colour image as on the device.
   const double sx = 1920.0 / frame->color.cols, sy = 1080.0 / frame->color.rows;
+  // OpenCV's own parallel loops would start a (TBB) worker thread for this
+  // set-up resize and keep it; on the calling thread, the threads= counts
+  // below are the renderers' alone.
+  cv::setNumThreads(0);
   cv::resize(frame->color, frame->color, cv::Size(1920, 1080), 0, 0, cv::INTER_CUBIC);
   frame->camera.color = frame->camera.color.scaled(sx, sy);
 
@@ -158,11 +163,13 @@ int runBench(const BenchOptions& o) {
     std::map<std::string, std::vector<double>> stages;
     cv::Mat eia;
     long rss_min_kb = 0, rss_max_kb = 0;  // over the timed frames
-    int threads = 0;                      // after the timed frames
+    int threads = 0;                      // after its warm-up frame
   };
+  // The height field's renderer is made and warmed up first, so that its
+  // thread count is taken before any Embree device (and TBB worker) exists.
   auto makeRuns = [&](const DisplaySpec& display) {
     std::array<TracerRun, 2> runs;
-    for (size_t k = 0; k < 2; ++k) {
+    for (size_t k : {size_t{1}, size_t{0}}) {
       RenderSpec spec = cfg.render;
       spec.tracer = k == 0 ? Tracer::Embree : Tracer::HeightField;
       runs[k].tracer = spec.tracer;
@@ -170,6 +177,7 @@ int runBench(const BenchOptions& o) {
           std::make_unique<FrameRenderer>(display, cfg.mapping, cfg.mesh, spec, pool);
       // One warm-up frame: first-touch allocation is not what a stream pays.
       runs[k].renderer->render(*frame, ModelMethod::Polygon, z_c, runs[k].eia);
+      runs[k].threads = threadCount();
     }
     return runs;
   };
@@ -187,7 +195,6 @@ int runBench(const BenchOptions& o) {
         const long rss = residentKb();
         run.rss_min_kb = run.rss_min_kb == 0 ? rss : std::min(run.rss_min_kb, rss);
         run.rss_max_kb = std::max(run.rss_max_kb, rss);
-        run.threads = std::max(run.threads, threadCount());
       }
     }
   };

@@ -235,6 +235,10 @@ TEST(PolygonEiaTracers, HeightFieldGivesEmbreesEiaOnAnAnalyticFrame) {
     cv::Mat ea, eb;
     embree.render(frame, ModelMethod::PolygonEdge, 43.0, ea);
     height.render(frame, ModelMethod::PolygonEdge, 43.0, eb);
+    // The height field needs no Embree device (nor its TBB worker thread);
+    // the Embree renderer, the reference, has one.
+    EXPECT_FALSE(height.hasEmbreeScene());
+    EXPECT_TRUE(embree.hasEmbreeScene());
     ASSERT_EQ(ea.size(), eb.size());
     // Barycentrics equal to ~1e-4 can still round a colour channel the
     // other way: a pixel differs when a channel is more than 2 apart.
