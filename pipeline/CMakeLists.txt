@@ -27,3 +27,8 @@ set_source_files_properties(core/shipped_files.cpp PROPERTIES COMPILE_DEFINITION
 # a * b - c * d to be the exact negation of c * d - a * b).
 set_source_files_properties(render/height_field_tracer.cpp PROPERTIES
   COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")
+
+# The per-pixel loop of the lens rays vectorises (square root and division)
+# only without errno and trap semantics.
+set_source_files_properties(render/lens_rays.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
