@@ -81,7 +81,7 @@ FrameResult FrameRenderer::render(const RgbdFrame& frame, ModelMethod method,
       scene_->setMesh(mesh_);
       tracer = scene_.get();
     } else {
-      height_.setMesh(mesh_);
+      height_.setMesh(mesh_, &pool_);
     }
     result.timings.build_ms = msSince(t);
     result.render = polygon_.render(*tracer, mesh_, color, pool_, eia);

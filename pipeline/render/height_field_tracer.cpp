@@ -769,7 +769,7 @@ HeightFieldTracer::HeightFieldTracer(TracerLoops loops) {
   loops_ = loops;
 }
 
-void HeightFieldTracer::setMesh(const GridMesh& mesh) {
+void HeightFieldTracer::setMesh(const GridMesh& mesh, ThreadPool* pool) {
   mesh_ = &mesh;
   const int cw = mesh.width - 1, ch = mesh.height - 1;
   if (cw < 1 || ch < 1) {
@@ -794,85 +794,123 @@ void HeightFieldTracer::setMesh(const GridMesh& mesh) {
   // row's last load stays inside (the padding reads as z = 0).
   const size_t vertices = mesh.vertexCount();
   plane_stride_ = vertices + 16;
-  planes_.assign(4 * plane_stride_, 0.0f);
-  for (size_t i = 0; i < vertices; ++i) {
-    const float* p = mesh.positions.data() + 3 * i;
-    const float iz = 1.0f / (p[2] != 0.0f ? p[2] : 1.0f);
-    planes_[i] = iz;
-    planes_[plane_stride_ + i] = p[0] * iz;
-    planes_[2 * plane_stride_ + i] = p[1] * iz;
-    planes_[3 * plane_stride_ + i] = p[2];
+  planes_.resize(4 * plane_stride_);
+  for (size_t p = 0; p < 4; ++p) {
+    std::fill_n(planes_.begin() + static_cast<std::ptrdiff_t>(p * plane_stride_ + vertices), 16,
+                0.0f);
   }
   // Kept triangles: per group of eight cells, a byte for the first
   // triangles and one for the second (bit i: cell i of the group), with one
   // group of padding per row for blocks that do not start on a group.
   kept_groups_ = (cw + 7) / 8 + 1;
   kept_bits_.assign(2 * static_cast<size_t>(kept_groups_) * ch, 0);
-  for (int y = 0; y < ch; ++y) {
-    for (int x = 0; x < cw; ++x) {
-      const size_t t = 2 * (static_cast<size_t>(y) * cw + x);
-      uint8_t* group = &kept_bits_[2 * (static_cast<size_t>(y) * kept_groups_ + x / 8)];
-      group[0] |= static_cast<uint8_t>((mesh.triangle_kept[t] != 0 ? 1u : 0u) << (x % 8));
-      group[1] |= static_cast<uint8_t>((mesh.triangle_kept[t + 1] != 0 ? 1u : 0u) << (x % 8));
-    }
-  }
-  // Level 0: each cell's kept triangles, padded.
+
+  // Bands of kBand cell rows are independent up to level log2(kBand) of the
+  // pyramid (a box there covers kBand rows of cells): each band makes its
+  // vertices' planes, kept bits and boxes up to that level, the bands in
+  // parallel on the pool; the few boxes above are made after.
+  constexpr int kBandLevel = 3;
+  constexpr int kBand = 1 << kBandLevel;
+  const int bands = (ch + kBand - 1) / kBand;
+  const int band_levels = std::min(kBandLevel, static_cast<int>(count) - 1);
   const float* pos = mesh.positions.data();
   const uint8_t* kept = mesh.triangle_kept.data();
   const int w = mesh.width;
-  Level& cells = levels_[0];
-  for (int y = 0; y < ch; ++y) {
-    for (int x = 0; x < cw; ++x) {
-      const size_t cell = static_cast<size_t>(y) * cw + x;
-      const bool k0 = kept[2 * cell] != 0, k1 = kept[2 * cell + 1] != 0;
-      Box b = emptyBox();
-      if (k0 || k1) {
-        const int v1 = y * w + x;
-        const float* p1 = pos + 3 * v1;
-        const float* p2 = p1 + 3;
-        const float* p4 = p1 + 3 * w;
-        const float* p3 = p4 + 3;
-        b = Box{{p2[0], p2[1], p2[2]}, {p2[0], p2[1], p2[2]}};
-        extend(b, p4);
-        if (k0) {
-          extend(b, p1);
+  auto unite = [&](size_t l, int x, int y) {
+    const Level& below = levels_[l - 1];
+    Box b = emptyBox();
+    for (int cy = 2 * y; cy < std::min(2 * y + 2, below.height); ++cy) {
+      for (int cx = 2 * x; cx < std::min(2 * x + 2, below.width); ++cx) {
+        const Box& c = below.boxes[static_cast<size_t>(cy) * below.width + cx];
+        if (isEmpty(c)) {
+          continue;
         }
-        if (k1) {
-          extend(b, p3);
+        if (isEmpty(b)) {
+          b = c;
+          continue;
         }
         for (int a = 0; a < 3; ++a) {
-          const float pad = kPadAbs + kPadRel * std::max(std::abs(b.lo[a]), std::abs(b.hi[a]));
-          b.lo[a] -= pad;
-          b.hi[a] += pad;
+          b.lo[a] = std::min(b.lo[a], c.lo[a]);
+          b.hi[a] = std::max(b.hi[a], c.hi[a]);
         }
       }
-      cells.boxes[cell] = b;
     }
-  }
-  // Upper levels: unions of up to 2 x 2 children.
-  for (size_t l = 1; l < count; ++l) {
-    const Level& below = levels_[l - 1];
-    Level& here = levels_[l];
-    for (int y = 0; y < here.height; ++y) {
-      for (int x = 0; x < here.width; ++x) {
-        Box b = emptyBox();
-        for (int cy = 2 * y; cy < std::min(2 * y + 2, below.height); ++cy) {
-          for (int cx = 2 * x; cx < std::min(2 * x + 2, below.width); ++cx) {
-            const Box& c = below.boxes[static_cast<size_t>(cy) * below.width + cx];
-            if (isEmpty(c)) {
-              continue;
-            }
-            if (isEmpty(b)) {
-              b = c;
-              continue;
-            }
-            for (int a = 0; a < 3; ++a) {
-              b.lo[a] = std::min(b.lo[a], c.lo[a]);
-              b.hi[a] = std::max(b.hi[a], c.hi[a]);
-            }
+    levels_[l].boxes[static_cast<size_t>(y) * levels_[l].width + x] = b;
+  };
+  auto band = [&](int b) {
+    const int y_begin = b * kBand, y_end = std::min(ch, y_begin + kBand);
+    // Vertex rows [y_begin, y_end), and the last band the grid's last row.
+    const size_t v_begin = static_cast<size_t>(y_begin) * w;
+    const size_t v_end = static_cast<size_t>(y_end == ch ? ch + 1 : y_end) * w;
+    for (size_t i = v_begin; i < v_end; ++i) {
+      const float* p = pos + 3 * i;
+      const float iz = 1.0f / (p[2] != 0.0f ? p[2] : 1.0f);
+      planes_[i] = iz;
+      planes_[plane_stride_ + i] = p[0] * iz;
+      planes_[2 * plane_stride_ + i] = p[1] * iz;
+      planes_[3 * plane_stride_ + i] = p[2];
+    }
+    Level& cells = levels_[0];
+    for (int y = y_begin; y < y_end; ++y) {
+      for (int x = 0; x < cw; ++x) {
+        const size_t cell = static_cast<size_t>(y) * cw + x;
+        const bool k0 = kept[2 * cell] != 0, k1 = kept[2 * cell + 1] != 0;
+        uint8_t* group = &kept_bits_[2 * (static_cast<size_t>(y) * kept_groups_ + x / 8)];
+        group[0] |= static_cast<uint8_t>((k0 ? 1u : 0u) << (x % 8));
+        group[1] |= static_cast<uint8_t>((k1 ? 1u : 0u) << (x % 8));
+        // Level 0: the cell's kept triangles, padded.
+        Box box = emptyBox();
+        if (k0 || k1) {
+          const float* p1 = pos + 3 * (y * w + x);
+          const float* p2 = p1 + 3;
+          const float* p4 = p1 + 3 * w;
+          const float* p3 = p4 + 3;
+          box = Box{{p2[0], p2[1], p2[2]}, {p2[0], p2[1], p2[2]}};
+          extend(box, p4);
+          if (k0) {
+            extend(box, p1);
+          }
+          if (k1) {
+            extend(box, p3);
+          }
+          for (int a = 0; a < 3; ++a) {
+            const float pad =
+                kPadAbs + kPadRel * std::max(std::abs(box.lo[a]), std::abs(box.hi[a]));
+            box.lo[a] -= pad;
+            box.hi[a] += pad;
           }
         }
-        here.boxes[static_cast<size_t>(y) * here.width + x] = b;
+        cells.boxes[cell] = box;
+      }
+    }
+    // Levels 1 .. band_levels: unions of up to 2 x 2 children, all inside
+    // this band.
+    for (int l = 1; l <= band_levels; ++l) {
+      const Level& here = levels_[static_cast<size_t>(l)];
+      const int ly_end = std::min(here.height, (y_begin + kBand) >> l);
+      for (int y = y_begin >> l; y < ly_end; ++y) {
+        for (int x = 0; x < here.width; ++x) {
+          unite(static_cast<size_t>(l), x, y);
+        }
+      }
+    }
+  };
+  if (pool != nullptr && pool->threadCount() > 1) {
+    pool->parallelFor(static_cast<size_t>(bands), [&](size_t begin, size_t end) {
+      for (size_t b = begin; b < end; ++b) {
+        band(static_cast<int>(b));
+      }
+    });
+  } else {
+    for (int b = 0; b < bands; ++b) {
+      band(b);
+    }
+  }
+  // The levels above the bands' (a few thousand boxes).
+  for (size_t l = static_cast<size_t>(band_levels) + 1; l < count; ++l) {
+    for (int y = 0; y < levels_[l].height; ++y) {
+      for (int x = 0; x < levels_[l].width; ++x) {
+        unite(l, x, y);
       }
     }
   }

@@ -36,6 +36,7 @@
 
 #include "pipeline/mesh/grid_mesh.h"
 #include "pipeline/render/packet_tracer.h"
+#include "pipeline/render/thread_pool.h"
 
 namespace lenslet {
 
@@ -50,9 +51,10 @@ class HeightFieldTracer : public PacketTracer {
   explicit HeightFieldTracer(TracerLoops loops = TracerLoops::Auto);
 
   // Builds the pyramid of `mesh` (which must outlive the next tracing calls
-  // and stay unchanged until then).
-  // Runs on: the calling thread.
-  void setMesh(const GridMesh& mesh);
+  // and stay unchanged until then), in bands of cell rows over `pool` if
+  // given (the same boxes either way).
+  // Runs on: the calling thread, plus the pool's workers if given.
+  void setMesh(const GridMesh& mesh, ThreadPool* pool = nullptr);
 
   bool empty() const override { return mesh_ == nullptr || mesh_->kept_count == 0; }
   void intersect(const RayPacket16& rays, HitPacket16& hits) const override;
@@ -70,6 +72,8 @@ class HeightFieldTracer : public PacketTracer {
     int width = 0, height = 0;  // boxes
     std::vector<Box> boxes;     // row-major
   };
+  // Level l of the pyramid, 0 <= l < levels().
+  const Level& level(int l) const { return levels_[static_cast<size_t>(l)]; }
 
  private:
   void intersectBaseline(const RayPacket16& rays, HitPacket16& hits) const;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -257,6 +258,51 @@ TEST(PolygonEiaTracers, HeightFieldGivesEmbreesEiaOnAnAnalyticFrame) {
     EXPECT_LE(static_cast<double>(differ), kMaxMismatchFraction * static_cast<double>(ea.total()));
     EXPECT_GT(lit, ea.total() / 4);
   }
+}
+
+// The pyramid made in bands over the pool is the one made on one thread,
+// box for box, and so are the hits traced with it.
+TEST(PolygonEiaTracers, PyramidMadeOnThePoolEqualsTheOneMadeOnOneThread) {
+  ThreadPool pool(2);
+  const RgbdFrame frame = analyticFrame();
+  RenderSpec spec;
+  spec.tracer = Tracer::HeightField;
+  FrameRenderer renderer(DisplaySpec{}, MappingSpec{}, MeshSpec{}, spec, pool);
+  cv::Mat eia;
+  ASSERT_TRUE(renderer.render(frame, ModelMethod::PolygonEdge, 43.0, eia).had_depth);
+  const GridMesh& mesh = renderer.mesh();
+  HeightFieldTracer alone, banded;
+  alone.setMesh(mesh);
+  banded.setMesh(mesh, &pool);
+  ASSERT_EQ(alone.levels(), banded.levels());
+  ASSERT_GT(alone.levels(), 4);
+  size_t boxes = 0, empty = 0;
+  for (int l = 0; l < alone.levels(); ++l) {
+    const auto& a = alone.level(l);
+    const auto& b = banded.level(l);
+    ASSERT_EQ(a.width, b.width);
+    ASSERT_EQ(a.height, b.height);
+    ASSERT_EQ(a.boxes.size(), b.boxes.size());
+    for (size_t i = 0; i < a.boxes.size(); ++i) {
+      ++boxes;
+      empty += std::isinf(a.boxes[i].lo[0]);  // an empty box is +inf on both sides
+      EXPECT_EQ(std::memcmp(&a.boxes[i], &b.boxes[i], sizeof a.boxes[i]), 0)
+          << "level " << l << " box " << i;
+    }
+  }
+  // The frame's holes and cuts leave empty cells, and most are not.
+  EXPECT_GT(empty, 0u);
+  EXPECT_LT(empty, boxes / 4);
+  PolygonEiaRenderer own(renderer.display(), spec);
+  own.trace(alone, mesh, pool);
+  const std::vector<PixelHit> first = own.hits();
+  own.trace(banded, mesh, pool);
+  size_t differ = 0;
+  for (size_t i = 0; i < first.size(); ++i) {
+    differ += first[i].prim != own.hits()[i].prim || first[i].u != own.hits()[i].u ||
+              first[i].v != own.hits()[i].v;
+  }
+  EXPECT_EQ(differ, 0u);
 }
 
 class RealFramesTracers : public ::testing::TestWithParam<SampleFrame> {};
