@@ -20,7 +20,10 @@ ColorJpegDecoder::~ColorJpegDecoder() {
   tjDestroy(handle_);
 }
 
-Result<cv::Mat> ColorJpegDecoder::decode(std::span<const uint8_t> jpeg) {
+Result<cv::Mat> ColorJpegDecoder::decode(std::span<const uint8_t> jpeg, int eighths) {
+  if (eighths < 1 || eighths > 8) {
+    throw std::invalid_argument("ColorJpegDecoder::decode: eighths must be 1 .. 8");
+  }
   int width = 0, height = 0, subsampling = 0, colorspace = 0;
   if (tjDecompressHeader3(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), &width,
                           &height, &subsampling, &colorspace) != 0) {
@@ -34,9 +37,13 @@ Result<cv::Mat> ColorJpegDecoder::decode(std::span<const uint8_t> jpeg) {
                          std::to_string(lenslet::kinect2::kColorWidth) + "x" +
                          std::to_string(lenslet::kinect2::kColorHeight));
   }
-  cv::Mat image(height, width, CV_8UC3);
+  // 1920 and 1080 are multiples of 8, so every k/8 size is exact (the size
+  // tjDecompress2 picks for the requested width and height).
+  const int scaled_width = width * eighths / 8, scaled_height = height * eighths / 8;
+  cv::Mat image(scaled_height, scaled_width, CV_8UC3);
   if (tjDecompress2(handle_, jpeg.data(), static_cast<unsigned long>(jpeg.size()), image.data,
-                    width, static_cast<int>(image.step), height, TJPF_BGR, TJFLAG_FASTDCT) != 0) {
+                    scaled_width, static_cast<int>(image.step), scaled_height, TJPF_BGR,
+                    TJFLAG_FASTDCT) != 0) {
     return Error::device(std::string("colour JPEG: ") + tjGetErrorStr2(handle_));
   }
   cv::flip(image, image, 1);

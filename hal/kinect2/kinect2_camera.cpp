@@ -10,6 +10,8 @@
 #include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/kinect2/libusb_transport.h"
 #include "hal/settings_reader.h"
+#include "pipeline/kinect2/color_model.h"
+#include "pipeline/kinect2/color_scale.h"
 #include "pipeline/kinect2/device_params.h"
 #include "pipeline/kinect2/registration.h"
 
@@ -27,13 +29,21 @@ constexpr size_t kColorsKept = 4;
 // What decoding needs from one session's device parameters.
 struct Kinect2Camera::Decoding {
   Decoding(const k2::DepthCameraParams& depth, const k2::P0Tables& p0,
-           const k2::ColorCameraParams& color, const k2::DepthDecoderOptions& options)
-      : decoder(depth, p0, options),
+           const k2::ColorCameraParams& color, const Kinect2CameraOptions& options)
+      : decoder(depth, p0, options.decoder),
         registration(depth, color),
-        model(registration.cameraModel()) {}
+        model(registration.cameraModel()),
+        color_eighths(
+            options.color_scale_eighths > 0
+                ? options.color_scale_eighths
+                : k2::colorScaleEighths(options.reconstructed_per_depth_pixel,
+                                        k2::ColorModel(depth, color).colorPixelsPerDepthPixel())),
+        color_model(std::make_shared<const k2::ColorModel>(depth, color, color_eighths / 8.0)) {}
   k2::DepthDecoder decoder;
   k2::Registration registration;
   CameraModel model;
+  int color_eighths;                                  // the JPEG decode's scale
+  std::shared_ptr<const k2::ColorModel> color_model;  // into the decoded colour
 };
 
 // One open device with its stream parsers. The parsers are declared first so
@@ -191,7 +201,7 @@ Result<std::unique_ptr<Kinect2Camera::Session>> Kinect2Camera::openSession() {
       return e->within(name);
     }
   }
-  auto decoding = std::make_shared<const Decoding>(*depth, *p0, *color, options_.decoder);
+  auto decoding = std::make_shared<const Decoding>(*depth, *p0, *color, options_);
   {
     const std::lock_guard lock(mutex_);
     decoding_ = std::move(decoding);
@@ -344,8 +354,8 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       decoding = decoding_;
       generation = generation_;
     }
-    Result<cv::Mat> bgr = jpeg.decode(color);
-    if (!bgr || bgr->cols != k2::kColorWidth || bgr->rows != k2::kColorHeight) {
+    Result<cv::Mat> bgr = jpeg.decode(color, decoding->color_eighths);
+    if (!bgr) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
       continue;
@@ -353,7 +363,8 @@ void Kinect2Camera::work(const std::stop_token& stop) {
     RgbdFrame frame;
     try {
       const k2::DecodedDepth depth = decoding->decoder.decode(raw);
-      decoding->registration.apply(depth.depth_mm, *bgr, frame.depth_mm, frame.color);
+      decoding->registration.apply(depth.depth_mm, *bgr, frame.depth_mm, frame.color,
+                                   &frame.fine_color_occluded);
     } catch (const std::exception&) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
@@ -361,6 +372,8 @@ void Kinect2Camera::work(const std::stop_token& stop) {
     }
     frame.color_as_sent = std::make_shared<const std::vector<uint8_t>>(std::move(color));
     frame.camera = decoding->model;
+    frame.fine_color = std::move(*bgr);
+    frame.fine_color_projection = decoding->color_model;
     frame.sequence = sequence;
     frame.timestamp_ns = static_cast<int64_t>(timestamp) * kNsPerTick;
     {
@@ -384,6 +397,11 @@ Result<std::unique_ptr<DepthCamera>> Kinect2Camera::create(const BackendContext&
   reader.number("max_depth_mm", 600.0, 12000.0, max_depth);
   reader.number("pairing_tolerance_ms", 0.0, 100.0, options.pairing_tolerance_ms);
   reader.integer("stall_timeout_ms", int64_t{1}, int64_t{60'000}, stall_timeout_ms);
+  std::string color_scale = "auto";
+  reader.oneOf("color_scale", {"auto", "1/8", "2/8", "3/8", "4/8", "5/8", "6/8", "7/8", "8/8"},
+               color_scale);
+  options.color_scale_eighths = color_scale == "auto" ? 0 : color_scale[0] - '0';
+  reader.number("reconstructed_per_depth_pixel", 0.1, 20.0, options.reconstructed_per_depth_pixel);
   if (Status status = reader.finish(); !status) {
     return status.error();
   }

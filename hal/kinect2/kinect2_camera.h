@@ -9,6 +9,10 @@
 // depth footer's, its timestamp the depth footer's (0.125 ms ticks) in ns.
 // The 1920x1080 JPEG that was paired and decoded for the frame comes along
 // unchanged as RgbdFrame::color_as_sent (so that a recording can keep it).
+// The decoded colour itself (at color_scale, below) comes as
+// RgbdFrame::fine_color with the unit's polynomial colour model
+// (kinect2::ColorModel) and the registration's occlusion mask, so that
+// polygon shading samples it per hit at the colour camera's resolution.
 //
 // Threads: the event thread only copies (newest raw depth wins, the last few
 // colour JPEGs are kept); the worker decodes and delivers; a supervisor
@@ -24,6 +28,11 @@
 //   pairing_tolerance_ms = 20.0  # 0 .. 100: colour and depth pair if their
 //                                # timestamps differ by no more
 //   stall_timeout_ms = 300       # base-class stall detection, 1 .. 60000
+//   color_scale = "auto"         # the JPEG decode's size: "1/8" .. "8/8" of
+//                                # 1920x1080, or "auto": the smallest that keeps
+//                                # what the EIA shows (kinect2/color_scale.h) for
+//   reconstructed_per_depth_pixel = 2.0  # 0.1 .. 20: EIA reconstructed pixels a
+//                                # depth pixel spans (1 = the paper's mapping)
 
 #include <condition_variable>
 #include <cstdint>
@@ -50,6 +59,8 @@ struct Kinect2CameraOptions {
   std::string serial;  // "" = first found
   lenslet::kinect2::DepthDecoderOptions decoder;
   double pairing_tolerance_ms = 20.0;
+  int color_scale_eighths = 0;  // 1 .. 8, or 0: auto from the line below
+  double reconstructed_per_depth_pixel = 2.0;
   CameraOptions camera;
   Kinect2DeviceOptions device;
   int64_t reconnect_min_ms = 100;

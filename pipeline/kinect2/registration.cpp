@@ -56,17 +56,25 @@ void Registration::colorPixelOfDevicePixel(int x, int y, float z_mm, float& u, f
 }
 
 void Registration::apply(const cv::Mat& depth_mm, const cv::Mat& color_bgr,
-                         cv::Mat& undistorted_depth_mm, cv::Mat& registered_bgr) const {
+                         cv::Mat& undistorted_depth_mm, cv::Mat& registered_bgr,
+                         cv::Mat* occluded) const {
   if (depth_mm.type() != CV_32FC1 || depth_mm.rows != kH || depth_mm.cols != kW) {
     throw std::invalid_argument("Registration::apply: depth must be 424x512 CV_32FC1");
   }
-  if (color_bgr.type() != CV_8UC3 || color_bgr.rows != kColorHeight ||
-      color_bgr.cols != kColorWidth) {
-    throw std::invalid_argument("Registration::apply: colour must be 1080x1920 CV_8UC3");
+  const int eighths = color_bgr.cols * 8 / kColorWidth;
+  if (color_bgr.type() != CV_8UC3 || eighths < 1 || color_bgr.cols * 8 != eighths * kColorWidth ||
+      color_bgr.rows * 8 != eighths * kColorHeight) {
+    throw std::invalid_argument(
+        "Registration::apply: colour must be CV_8UC3 of 1920x1080 or k/8 of it");
   }
+  const float scale = float(eighths) / 8.0f;
   undistorted_depth_mm.create(kH, kW, CV_32FC1);
   registered_bgr.create(kH, kW, CV_8UC3);
   registered_bgr.setTo(cv::Scalar::all(0));
+  if (occluded != nullptr) {
+    occluded->create(kH, kW, CV_8UC1);
+    occluded->setTo(cv::Scalar::all(0));
+  }
 
   // Pass 1: undistorted depth and the colour pixel of each depth pixel, all
   // in device (mirrored) coordinates; -1 where there is none.
@@ -120,9 +128,17 @@ void Registration::apply(const cv::Mat& depth_mm, const cv::Mat& color_bgr,
       const float z = z_device[i];
       const float nearest =
           zbuffer[std::size_t(color_y[i] + 1) * kColorWidth + std::size_t(color_x[i])];
-      if ((z - nearest) / z > kOcclusionTolerance)
+      if ((z - nearest) / z > kOcclusionTolerance) {
+        if (occluded != nullptr) {
+          occluded->at<uint8_t>(y, kW - 1 - x) = 1;
+        }
         continue;  // hidden behind a nearer surface
-      out_row[kW - 1 - x] = color_bgr.at<cv::Vec3b>(color_y[i], kColorWidth - 1 - color_x[i]);
+      }
+      // The scaled image's pixel that holds the full-resolution pixel's centre.
+      const int u = std::min(int(float(kColorWidth - 1 - color_x[i]) * scale + scale * 0.5f),
+                             color_bgr.cols - 1);
+      const int v = std::min(int(float(color_y[i]) * scale + scale * 0.5f), color_bgr.rows - 1);
+      out_row[kW - 1 - x] = color_bgr.at<cv::Vec3b>(v, u);
     }
   }
 }

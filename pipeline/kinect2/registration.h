@@ -30,11 +30,15 @@ class Registration {
   Registration(const DepthCameraParams& depth, const ColorCameraParams& color);
 
   // depth_mm: a DecodedDepth's depth (CV_32FC1 424x512, un-mirrored);
-  // color_bgr: 1920x1080 CV_8UC3, un-mirrored. Outputs the undistorted depth
-  // (CV_32FC1 424x512) and the colour registered to it (CV_8UC3 424x512,
-  // black where none). Throws std::invalid_argument on other sizes or types.
+  // color_bgr: CV_8UC3, un-mirrored, 1920x1080 or the same decoded at k/8
+  // (k = 1 .. 8; sampled at the pixel holding the full-resolution one).
+  // Outputs the undistorted depth (CV_32FC1 424x512) and the colour
+  // registered to it (CV_8UC3 424x512, black where none); with `occluded`,
+  // also CV_8UC1 424x512, 1 where the colour camera sees a nearer surface at
+  // the depth pixel's colour pixel. Throws std::invalid_argument on other
+  // sizes or types.
   void apply(const cv::Mat& depth_mm, const cv::Mat& color_bgr, cv::Mat& undistorted_depth_mm,
-             cv::Mat& registered_bgr) const;
+             cv::Mat& registered_bgr, cv::Mat* occluded = nullptr) const;
 
   // Device-coordinate colour pixel (unrounded, 6.2) of undistorted device
   // depth pixel (x, y) at depth z_mm > 0.

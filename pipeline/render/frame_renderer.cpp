@@ -4,6 +4,8 @@
 
 #include "pipeline/mesh/outline_mesh.h"
 #include "pipeline/render/color_sampler.h"
+#include "pipeline/render/hit_shading.h"
+#include "pipeline/render/vertex_color_coords.h"
 
 namespace lenslet {
 
@@ -73,6 +75,17 @@ FrameResult FrameRenderer::render(const RgbdFrame& frame, ModelMethod method,
     result.timings.points_ms = msSince(t);
   } else {
     result.triangles = mesh_.triangleCount();
+    // Each vertex's colour pixel, once per frame (part of the mesh stage):
+    // the finer colour image where the frame has one.
+    t = Clock::now();
+    const bool fine = !frame.fine_color.empty() && frame.fine_color_projection != nullptr;
+    const PinholeColorProjection pinhole(frame.camera);
+    computeVertexColorCoords(
+        mesh_, result.mapping,
+        fine ? *frame.fine_color_projection : static_cast<const ColorProjection&>(pinhole),
+        fine ? frame.fine_color_occluded : cv::Mat(), pool_, vertex_color_uv_);
+    const HitColorSource hit_color{fine ? frame.fine_color : frame.color, vertex_color_uv_};
+    result.timings.mesh_ms += msSince(t);
     t = Clock::now();
     const PacketTracer* tracer = &scene_;
     if (render_spec_.tracer == Tracer::HeightField) {
@@ -82,7 +95,7 @@ FrameResult FrameRenderer::render(const RgbdFrame& frame, ModelMethod method,
       scene_.setMesh(mesh_);
     }
     result.timings.build_ms = msSince(t);
-    result.render = polygon_.render(*tracer, mesh_, color, pool_, eia);
+    result.render = polygon_.render(*tracer, mesh_, hit_color, pool_, eia);
     result.timings.trace_ms = result.render.trace_ms;
     result.timings.shade_ms = result.render.shade_ms;
   }

@@ -27,7 +27,7 @@ namespace lenslet {
 
 struct FrameTimings {
   double mapping_ms = 0;  // subject statistics and the camera-to-display map
-  double mesh_ms = 0;     // grid triangulation (or point list)
+  double mesh_ms = 0;     // grid triangulation (or point list), vertices' colour pixels
   double build_ms = 0;    // acceleration structure
   double trace_ms = 0;    // ray pass
   double shade_ms = 0;    // colour lookup
@@ -79,6 +79,7 @@ class FrameRenderer {
   std::unique_ptr<DepthRayTable> rays_;
   Intrinsics rays_for_;  // the depth camera the ray table was made for
   GridMesh mesh_;
+  std::vector<float> vertex_color_uv_;  // per mesh vertex (vertex_color_coords.h)
   PointCloud cloud_;
 };
 

@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "pipeline/render/hit_shading.h"
+
 namespace lenslet {
 
 namespace {
@@ -43,7 +45,7 @@ EiaRenderStats PolygonEiaRenderer::trace(const PacketTracer& scene, const GridMe
 }
 
 EiaRenderStats PolygonEiaRenderer::render(const PacketTracer& scene, const GridMesh& mesh,
-                                          const ColorSampler& color, ThreadPool& pool,
+                                          const HitColorSource& color, ThreadPool& pool,
                                           cv::Mat& eia) {
   if (eia.type() != CV_8UC3 || eia.cols != display_.eiaWidth() ||
       eia.rows != display_.eiaHeight()) {
@@ -55,11 +57,14 @@ EiaRenderStats PolygonEiaRenderer::render(const PacketTracer& scene, const GridM
   const auto t1 = Clock::now();
   // Pixels outside every cell stay black; the shading pass fills the rest.
   eia.setTo(cv::Scalar(0, 0, 0));
+  const cv::Vec3b background(spec_.background_rgb[2], spec_.background_rgb[1],
+                             spec_.background_rgb[0]);
   pool.parallelFor(lenses, [&](size_t begin, size_t end) {
     for (size_t k = begin; k < end; ++k) {
-      shadeLens(LensIndex{static_cast<int>(k % display_.lensesX()),
-                          static_cast<int>(k / display_.lensesX())},
-                mesh, color, eia);
+      shadeLensHits(display_,
+                    LensIndex{static_cast<int>(k % display_.lensesX()),
+                              static_cast<int>(k / display_.lensesX())},
+                    hits_, mesh, color, background, eia);
     }
   });
   stats.shade_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
@@ -200,32 +205,6 @@ void PolygonEiaRenderer::traceLens(LensIndex lens, const PacketTracer& scene, co
       }
       ++stats.hits;
       hits_[static_cast<size_t>(y) * width + x] = PixelHit{found.prim[i], found.u[i], found.v[i]};
-    }
-  }
-}
-
-void PolygonEiaRenderer::shadeLens(LensIndex lens, const GridMesh& mesh, const ColorSampler& color,
-                                   cv::Mat& eia) const {
-  const PixelSpan cols = display_.columnSpan(lens.i);
-  const PixelSpan rows = display_.rowSpan(lens.j);
-  const cv::Vec3b background(spec_.background_rgb[2], spec_.background_rgb[1],
-                             spec_.background_rgb[0]);
-  const int width = display_.eiaWidth();
-  for (int y = rows.begin; y < rows.end; ++y) {
-    cv::Vec3b* dst = eia.ptr<cv::Vec3b>(y);
-    for (int x = cols.begin; x < cols.end; ++x) {
-      const PixelHit& h = hits_[static_cast<size_t>(y) * width + x];
-      dst[x] = background;
-      if (h.prim == PixelHit::kNoHit) {
-        continue;
-      }
-      // The hit point from its barycentrics on the kept triangle.
-      const uint32_t* tri = &mesh.triangles[3 * static_cast<size_t>(h.prim)];
-      const Vec3 p = mesh.vertex(tri[0]) * (1.0 - h.u - h.v) + mesh.vertex(tri[1]) * h.u +
-                     mesh.vertex(tri[2]) * h.v;
-      if (auto bgr = color.atDisplayPoint(p); bgr) {
-        dst[x] = cv::Vec3b((*bgr)[0], (*bgr)[1], (*bgr)[2]);
-      }
     }
   }
 }

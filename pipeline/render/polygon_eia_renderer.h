@@ -9,13 +9,14 @@
 
 #include "pipeline/mesh/grid_mesh.h"
 #include "pipeline/optics/display_geometry.h"
-#include "pipeline/render/color_sampler.h"
 #include "pipeline/render/embree_scene.h"
 #include "pipeline/render/packet_tracer.h"
 #include "pipeline/render/render_spec.h"
 #include "pipeline/render/thread_pool.h"
 
 namespace lenslet {
+
+struct HitColorSource;  // hit_shading.h
 
 struct EiaRenderStats {
   size_t rays_traced = 0;  // rays handed to Embree (others missed the model's bounds)
@@ -41,8 +42,9 @@ class PolygonEiaRenderer {
   // Runs on: the calling thread plus the pool's workers.
   // Two passes over the elemental images: rays first (hits into a buffer
   // kept across frames), then shading, so that each can be timed and tuned.
-  EiaRenderStats render(const PacketTracer& scene, const GridMesh& mesh, const ColorSampler& color,
-                        ThreadPool& pool, cv::Mat& eia);
+  // Shading: hit_shading.h, from the mesh's per-vertex colour coordinates.
+  EiaRenderStats render(const PacketTracer& scene, const GridMesh& mesh,
+                        const HitColorSource& color, ThreadPool& pool, cv::Mat& eia);
   // The ray pass alone (hits(), no shading), e.g. to compare tracers.
   EiaRenderStats trace(const PacketTracer& scene, const GridMesh& mesh, ThreadPool& pool);
   // What the last ray pass found, eiaWidth x eiaHeight, row-major.
@@ -51,8 +53,6 @@ class PolygonEiaRenderer {
  private:
   void traceLens(LensIndex lens, const PacketTracer& scene, const Aabb& bounds,
                  EiaRenderStats& stats);
-  void shadeLens(LensIndex lens, const GridMesh& mesh, const ColorSampler& color,
-                 cv::Mat& eia) const;
 
   const DisplayGeometry& display_;
   RenderSpec spec_;
