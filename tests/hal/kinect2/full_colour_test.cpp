@@ -155,7 +155,7 @@ TEST(HalKinect2FullColour, StripesFinerThanADepthPixelShowInTheEia) {
   const double scale = 0.5;
   const std::optional<RgbdFrame> frame = firstFrame(options("auto", 3.2));
   ASSERT_TRUE(frame.has_value());
-  EXPECT_EQ(frame->fine_color.cols, 1920);  // auto: ceil(8 * 3.2 / 2.96) / 8 = 8/8
+  EXPECT_EQ(frame->fine_color.cols, 1920);  // auto: 8.6 eighths needed, 8/8
 
   MappingSpec mapping;
   mapping.anchor = AnchorMode::Fixed;
@@ -210,13 +210,14 @@ TEST(HalKinect2FullColour, TheScaledDecodePicksTheDerivedFactor) {
       kinect2::ColorModel(kinect2::typicalDepthCameraParams(), kinect2::typicalColorCameraParams())
           .colorPixelsPerDepthPixel();
   EXPECT_NEAR(per_depth_px, 2.96, 0.01);  // 0.651 * 0.01 / 0.002199
-  // Hand-computed: k = ceil(8 d / 2.96).
-  EXPECT_EQ(kinect2::colorScaleEighths(1.0, per_depth_px), 3);  // the paper's mapping: 720 x 405
-  EXPECT_EQ(kinect2::colorScaleEighths(2.0, per_depth_px), 6);
+  // Hand-computed: 8 d / 2.96 eighths, rounded up to 1, 2, 4 or 8.
+  EXPECT_EQ(kinect2::colorScaleEighths(1.0, per_depth_px), 4);  // the paper's mapping: 960 x 540
+  EXPECT_EQ(kinect2::colorScaleEighths(0.7, per_depth_px), 2);  // 1.9 eighths
+  EXPECT_EQ(kinect2::colorScaleEighths(2.0, per_depth_px), 8);  // 5.4 eighths
   EXPECT_EQ(kinect2::colorScaleEighths(0.2, per_depth_px), 1);
   EXPECT_EQ(kinect2::colorScaleEighths(5.0, per_depth_px), 8);  // capped at full resolution
   EXPECT_THROW(kinect2::colorScaleEighths(0.0, per_depth_px), std::invalid_argument);
-  for (const double d : {1.0, 2.0}) {
+  for (const double d : {0.7, 1.0}) {
     const std::optional<RgbdFrame> frame = firstFrame(options("auto", d));
     ASSERT_TRUE(frame.has_value());
     const int k = kinect2::colorScaleEighths(d, per_depth_px);
