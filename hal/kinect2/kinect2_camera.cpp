@@ -9,6 +9,7 @@
 
 #include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/kinect2/libusb_transport.h"
+#include "hal/log.h"
 #include "hal/settings_reader.h"
 #include "pipeline/kinect2/device_params.h"
 #include "pipeline/kinect2/registration.h"
@@ -21,6 +22,8 @@ namespace {
 
 constexpr int64_t kNsPerTick = 125'000;  // device timestamps are 0.125 ms
 constexpr size_t kColorsKept = 4;
+
+LENSLET_LOG_DEFINE_CATEGORY(Kinect2, "kinect2")
 
 }  // namespace
 
@@ -192,6 +195,12 @@ Result<std::unique_ptr<Kinect2Camera::Session>> Kinect2Camera::openSession() {
     }
   }
   auto decoding = std::make_shared<const Decoding>(*depth, *p0, *color, options_.decoder);
+  if (const int unconverged = decoding->decoder.unconvergedPixels(); unconverged > 0) {
+    log(logKinect2(), LogLevel::Warning,
+        "{}: depth undistortion did not converge at {} pixels (their depth is approximate), "
+        "ignoring",
+        name, unconverged);
+  }
   {
     const std::lock_guard lock(mutex_);
     decoding_ = std::move(decoding);
@@ -344,7 +353,16 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       decoding = decoding_;
       generation = generation_;
     }
+    Kinect2DecodeTimes times;
+    times.sequence = sequence;
+    int64_t t = clock().nowNs();
+    const auto lap = [&](int64_t& stage_ns) {
+      const int64_t now = clock().nowNs();
+      stage_ns = now - t;
+      t = now;
+    };
     Result<cv::Mat> bgr = jpeg.decode(color);
+    lap(times.colour_ns);
     if (!bgr || bgr->cols != k2::kColorWidth || bgr->rows != k2::kColorHeight) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
@@ -353,7 +371,9 @@ void Kinect2Camera::work(const std::stop_token& stop) {
     RgbdFrame frame;
     try {
       const k2::DecodedDepth depth = decoding->decoder.decode(raw);
+      lap(times.depth_ns);
       decoding->registration.apply(depth.depth_mm, *bgr, frame.depth_mm, frame.color);
+      lap(times.register_ns);
     } catch (const std::exception&) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
@@ -368,6 +388,9 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       if (!accepting_ || generation != generation_) {
         continue;  // a frame of a session that has gone
       }
+    }
+    if (options_.on_decoded) {
+      options_.on_decoded(times);
     }
     deliverFrame(std::move(frame));
   }

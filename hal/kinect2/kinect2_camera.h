@@ -28,6 +28,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -46,6 +47,14 @@
 
 namespace lenslet::hal::kinect2 {
 
+// How long the decode thread took over one delivered frame, by stage.
+struct Kinect2DecodeTimes {
+  uint32_t sequence = 0;  // the frame's (RgbdFrame::sequence)
+  int64_t colour_ns = 0;  // the 1920x1080 JPEG
+  int64_t depth_ns = 0;   // kinect2::DepthDecoder
+  int64_t register_ns = 0;
+};
+
 struct Kinect2CameraOptions {
   std::string serial;  // "" = first found
   lenslet::kinect2::DepthDecoderOptions decoder;
@@ -55,6 +64,9 @@ struct Kinect2CameraOptions {
   int64_t reconnect_min_ms = 100;
   int64_t reconnect_max_ms = 2000;
   int usb_errors_before_disconnect = 30;  // consecutive failed transfers
+  // A probe for benchmarks: called on the decode thread for each frame just
+  // before it is delivered. Must not block.
+  std::function<void(const Kinect2DecodeTimes&)> on_decoded;
 };
 
 struct Kinect2CameraStats {

@@ -23,6 +23,9 @@
 #else
 #define LENSLET_DECODER_HAS_AVX2 0
 #endif
+// A lambda inside the loops must be inlined: one left out of line is built
+// for baseline x86-64 and called per pixel from the AVX2 loop, unvectorised.
+#define LENSLET_INLINE_LAMBDA __attribute__((always_inline))
 
 namespace lenslet::kinect2 {
 namespace {
@@ -67,7 +70,7 @@ constexpr float kEdgeAvgDelta = 0.0f;
 }
 
 // floor() for |v| < 2^31 that vectorises without SSE4.1.
-inline float floorFast(float v) {
+[[gnu::always_inline]] inline float floorFast(float v) {
   const float truncated = float(int(v));
   return truncated > v ? truncated - 1.0f : truncated;
 }
@@ -76,7 +79,7 @@ inline float floorFast(float v) {
 // (Abramowitz & Stegun 4.4.49, |error| < 1e-5 rad, i.e. < 0.01 mm of depth
 // per group); branch-free so that it vectorises: three std::atan2 a pixel
 // would be a third of the frame budget. A zero vector gives 0 (5.5).
-inline float phaseOf(float b, float a) {
+[[gnu::always_inline]] inline float phaseOf(float b, float a) {
   const float ax = std::abs(a), ay = std::abs(b);
   const float hi = std::max(ax, ay), lo = std::min(ax, ay);
   const float t = lo / (hi > 0.0f ? hi : 1.0f), t2 = t * t;
@@ -88,10 +91,32 @@ inline float phaseOf(float b, float a) {
   return r;
 }
 
-inline uint32_t load32(const uint8_t* p) {
-  uint32_t v;
+[[gnu::always_inline]] inline uint64_t load64(const uint8_t* p) {
+  uint64_t v;
   std::memcpy(&v, p, sizeof v);
   return v;  // little-endian host (static_assert in device_params.cpp)
+}
+
+// The 512 11-bit codes of one 704-byte stream row, in storage-slot order.
+// Eight slots are 88 bits, 11 bytes: slots 0-4 lie in the 64 bits from the
+// group's first byte, slots 5-7 in the 64 bits from its fourth, so no load
+// reaches past the row. Sequential loads and constant shifts, where a
+// per-column bit offset needed a gather.
+[[gnu::always_inline]] inline void unpackStreamRow(const uint8_t* __restrict row,
+                                                   uint16_t* __restrict codes) {
+  for (int g = 0; g < kW / 8; ++g) {
+    const uint8_t* p = row + 11 * g;
+    const uint64_t lo = load64(p), hi = load64(p + 3);  // bits 0-63 and 24-87
+    uint16_t* c = codes + 8 * g;
+    c[0] = uint16_t(lo & 0x7FF);
+    c[1] = uint16_t((lo >> 11) & 0x7FF);
+    c[2] = uint16_t((lo >> 22) & 0x7FF);
+    c[3] = uint16_t((lo >> 33) & 0x7FF);
+    c[4] = uint16_t((lo >> 44) & 0x7FF);
+    c[5] = uint16_t((hi >> 31) & 0x7FF);
+    c[6] = uint16_t((hi >> 42) & 0x7FF);
+    c[7] = uint16_t(hi >> 53);
+  }
 }
 
 const std::array<float, 2048>& measurementTable() {
@@ -125,39 +150,46 @@ struct PairRow {
   float kernel[4][kW];  // exp(-1.442695 * E * delta)
 };
 
-// a, b, inv_norm point at row r of their planes; r + 1 must exist.
-[[gnu::always_inline]] inline void pairRow(const float* __restrict a, const float* __restrict b,
-                                           const float* __restrict inv_norm, PairRow& out) {
-  constexpr std::ptrdiff_t w = kW;
-  const auto pair = [&](PairDirection direction, std::ptrdiff_t from, std::ptrdiff_t to,
-                        std::ptrdiff_t offset) {
+// The planes of one frequency group, one row each.
+struct GroupRow {
+  const float* __restrict a;
+  const float* __restrict b;
+  const float* __restrict inv_norm;
+};
+
+// The pair terms of row r (`here`) with its east neighbour and the three
+// below it (`below`, row r + 1).
+[[gnu::always_inline]] inline void pairRow(const GroupRow& here, const GroupRow& below,
+                                           PairRow& out) {
+  const auto pair = [&](PairDirection direction, const GroupRow& other, std::ptrdiff_t from,
+                        std::ptrdiff_t to, std::ptrdiff_t offset) LENSLET_INLINE_LAMBDA {
     float* __restrict delta = out.delta[direction];
     float* __restrict kernel = out.kernel[direction];
     for (std::ptrdiff_t x = from; x < to; ++x) {
       const std::ptrdiff_t n = x + offset;
-      const float d = 0.5f - 0.5f * (a[x] * a[n] + b[x] * b[n]) * inv_norm[x] * inv_norm[n];
+      const float d = 0.5f - 0.5f * (here.a[x] * other.a[n] + here.b[x] * other.b[n]) *
+                                 here.inv_norm[x] * other.inv_norm[n];
       delta[x] = d;
       kernel[x] = rangeKernel(d);
     }
   };
-  pair(kEast, 0, kW - 1, 1);
-  pair(kSouthWest, 1, kW, w - 1);
-  pair(kSouth, 0, kW, w);
-  pair(kSouthEast, 0, kW - 1, w + 1);
+  pair(kEast, here, 0, kW - 1, 1);
+  pair(kSouthWest, below, 1, kW, -1);
+  pair(kSouth, below, 0, kW, 0);
+  pair(kSouthEast, below, 0, kW - 1, 1);
 }
 
 // One row of the bilateral filter (5.4) for one group, interior columns
-// 1..510. Planes a, b hold rows y-1, y, y+1 at offsets -w, 0, +w; above and
-// here are the pair terms of rows y-1 and y. Writes the filtered (a, b) and
-// clears pass[x] where the edge test fails. Branch-free (bitwise &, | on the
-// conditions) so that GCC vectorises it.
-[[gnu::always_inline]] inline void bilateralRow(const float* __restrict a,
-                                                const float* __restrict b, const PairRow& above,
+// 1..510, from rows y-1, y, y+1 of its planes; above and here are the pair
+// terms of rows y-1 and y. Writes the filtered (a, b) and clears pass[x]
+// where the edge test fails. Branch-free (bitwise &, | on the conditions) so
+// that GCC vectorises it.
+[[gnu::always_inline]] inline void bilateralRow(const GroupRow& up, const GroupRow& mid,
+                                                const GroupRow& down, const PairRow& above,
                                                 const PairRow& here, float* __restrict out_a,
                                                 float* __restrict out_b, float* __restrict pass) {
-  constexpr std::ptrdiff_t w = kW;
   for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
-    const float a_c = a[x], b_c = b[x];
+    const float a_c = mid.a[x], b_c = mid.b[x];
     const float mag2_c = a_c * a_c + b_c * b_c;
     const bool weak = mag2_c < kBilateralAbThreshold2;  // pure Gaussian average, T = 0
     const float threshold = weak ? 0.0f : kBilateralAbThreshold2;
@@ -166,8 +198,9 @@ struct PairRow {
     bool nan_case = mag2_c <= 0.0f;
     float sum_w = kGaussCentre, sum_a = kGaussCentre * a_c, sum_b = kGaussCentre * b_c;
     float edge = 0.0f;
-    const auto neighbour = [&](std::ptrdiff_t n, float delta, float kernel, float gauss) {
-      const float a_q = a[n], b_q = b[n];
+    const auto neighbour = [&](const GroupRow& row, std::ptrdiff_t n, float delta, float kernel,
+                               float gauss) LENSLET_INLINE_LAMBDA {
+      const float a_q = row.a[n], b_q = row.b[n];
       const float mag2_q = a_q * a_q + b_q * b_q;
       const bool used = mag2_q >= threshold;
       nan_case = nan_case | (used & (mag2_q <= 0.0f));
@@ -177,16 +210,16 @@ struct PairRow {
       sum_a += weight * a_q;
       sum_b += weight * b_q;
     };
-    neighbour(x - w - 1, above.delta[kSouthEast][x - 1], above.kernel[kSouthEast][x - 1],
+    neighbour(up, x - 1, above.delta[kSouthEast][x - 1], above.kernel[kSouthEast][x - 1],
               kGaussCorner);
-    neighbour(x - w, above.delta[kSouth][x], above.kernel[kSouth][x], kGaussEdge);
-    neighbour(x - w + 1, above.delta[kSouthWest][x + 1], above.kernel[kSouthWest][x + 1],
+    neighbour(up, x, above.delta[kSouth][x], above.kernel[kSouth][x], kGaussEdge);
+    neighbour(up, x + 1, above.delta[kSouthWest][x + 1], above.kernel[kSouthWest][x + 1],
               kGaussCorner);
-    neighbour(x - 1, here.delta[kEast][x - 1], here.kernel[kEast][x - 1], kGaussEdge);
-    neighbour(x + 1, here.delta[kEast][x], here.kernel[kEast][x], kGaussEdge);
-    neighbour(x + w - 1, here.delta[kSouthWest][x], here.kernel[kSouthWest][x], kGaussCorner);
-    neighbour(x + w, here.delta[kSouth][x], here.kernel[kSouth][x], kGaussEdge);
-    neighbour(x + w + 1, here.delta[kSouthEast][x], here.kernel[kSouthEast][x], kGaussCorner);
+    neighbour(mid, x - 1, here.delta[kEast][x - 1], here.kernel[kEast][x - 1], kGaussEdge);
+    neighbour(mid, x + 1, here.delta[kEast][x], here.kernel[kEast][x], kGaussEdge);
+    neighbour(down, x - 1, here.delta[kSouthWest][x], here.kernel[kSouthWest][x], kGaussCorner);
+    neighbour(down, x, here.delta[kSouth][x], here.kernel[kSouth][x], kGaussEdge);
+    neighbour(down, x + 1, here.delta[kSouthEast][x], here.kernel[kSouthEast][x], kGaussCorner);
     const float inv_w = 1.0f / sum_w;
     out_a[x] = nan_case ? 0.0f : sum_a * inv_w;
     out_b[x] = nan_case ? 0.0f : sum_b * inv_w;
@@ -194,6 +227,40 @@ struct PairRow {
     pass[x] = ok ? pass[x] : 0.0f;
   }
 }
+
+// What the loops read from the decoder (per-pixel tables, options).
+struct DecoderTables {
+  const float* trig;    // DepthDecoder::trig_
+  const float* valid;   // DepthDecoder::valid_
+  const float* xtable;  // DepthDecoder::xtable_
+  const float* ztable;
+  DepthDecoderOptions options;
+};
+
+// Per-frame working rows (device coordinates), reused. The frame goes
+// through the stages row by row, each stage a row behind the one before, so
+// that only the three most recent rows of each stage are kept (row y in
+// slot y % 3): they stay in cache, where whole planes went out to memory
+// and back.
+struct DecoderRows {
+  // Stage 1 per group: a, b and 1/|(a, b)| (0 for a zero vector).
+  std::array<std::array<float, 3 * kW>, 3> a, b, inv_norm;
+  std::array<float, 3 * kW> z, ir_sum;  // raw depth (5.6) and summed amplitude (5.5)
+  std::array<float, 3 * kW> edge_pass;  // bilateral edge test: 1 passed, 0 failed
+  // Per group: the pair terms of the previous and the current row.
+  std::array<std::array<PairRow, 2>, 3> pairs;
+  // One row's temporaries.
+  float m[9][kW];              // the nine measurements, by device column
+  float row[kW];               // an output row before un-mirroring
+  uint16_t codes[kW];          // one stream row of one sub-image, by storage slot
+  float fa[3][kW], fb[3][kW];  // filtered (a, b) per group
+  float ambiguous[kW];         // > 0 where the dealiasing needs gamma (5.5 step 8)
+
+  static std::size_t slot(int y) { return std::size_t(y % 3) * kW; }
+  GroupRow group(int k, int y) const {
+    return {&a[k][slot(y)], &b[k][slot(y)], &inv_norm[k][slot(y)]};
+  }
+};
 
 }  // namespace
 
@@ -221,26 +288,8 @@ uint16_t unpackSlot(std::span<const uint8_t> row, int slot) {
   return uint16_t((bits >> (bit % 8)) & 0x7FF);
 }
 
-// Per-frame working planes (device coordinates, row-major), reused.
 struct DepthDecoder::Scratch {
-  // Stage 1 per group: a, b and 1/|(a, b)| (0 for a zero vector).
-  std::array<std::vector<float>, 3> a, b, inv_norm;
-  std::vector<float> z, ir_sum;  // raw depth (5.6) and summed amplitude (5.5)
-  std::vector<float> ambiguous;  // 1 where the dealiasing needs gamma (5.5 step 8)
-  std::vector<float> edge_pass;  // bilateral edge test: 1 passed, 0 failed
-  // Per group: the pair terms of the previous and the current row.
-  std::array<std::array<PairRow, 2>, 3> pairs;
-  Scratch() {
-    for (int k = 0; k < 3; ++k) {
-      a[k].resize(kPixels);
-      b[k].resize(kPixels);
-      inv_norm[k].resize(kPixels);
-    }
-    z.resize(kPixels);
-    ir_sum.resize(kPixels);
-    ambiguous.resize(kPixels);
-    edge_pass.resize(kPixels);
-  }
+  DecoderRows rows;
 };
 
 DepthDecoder::DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
@@ -261,11 +310,7 @@ DepthDecoder::DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
   model::XZTables xz = model::computeXZTables(params);
   xtable_ = std::move(xz.x);
   ztable_ = std::move(xz.z);
-  unconverged_ = xz.unconverged;
-  if (unconverged_ > 0) {
-    fmt::print(stderr, "Kinect v2 depth decoder: undistortion did not converge at {} pixels\n",
-               unconverged_);
-  }
+  unconverged_ = xz.unconverged;  // reported by the caller (pipeline code does not log)
   trig_.resize(6 * kPixels);
   for (std::size_t p = 0; p < kPixels; ++p) {
     for (std::size_t k = 0; k < 3; ++k) {
@@ -273,9 +318,6 @@ DepthDecoder::DepthDecoder(const DepthCameraParams& params, const P0Tables& p0,
       trig_[2 * k * kPixels + p] = float(model::kAbMultiplierPerFrq[k] * std::cos(theta));
       trig_[(2 * k + 1) * kPixels + p] = float(model::kAbMultiplierPerFrq[k] * std::sin(theta));
     }
-  }
-  for (int x = 0; x < kW; ++x) {
-    column_bit_[std::size_t(x)] = uint32_t(11 * slotOfColumn(x));
   }
   valid_.resize(kPixels);
   for (std::size_t p = 0; p < kPixels; ++p) {
@@ -296,8 +338,8 @@ DecodedDepth DepthDecoder::decode(std::span<const uint8_t> raw_frame) const {
   if (lock.owns_lock()) {
     decodeInto(raw_frame, *scratch_, out);
   } else {
-    Scratch own;
-    decodeInto(raw_frame, own, out);
+    const auto own = std::make_unique<Scratch>();  // too large for a thread's stack
+    decodeInto(raw_frame, *own, out);
   }
   return out;
 }
@@ -309,213 +351,284 @@ bool decoderLoopsAvailable(DecoderLoops loops) {
   return LENSLET_DECODER_HAS_AVX2 && cpuHasAvx2Fma();
 }
 
-[[gnu::always_inline]] inline void DepthDecoder::decodeLoops(std::span<const uint8_t> raw,
-                                                             Scratch& s, DecodedDepth& out) const {
-  const std::array<float, 2048>& lut = measurementTable();
+namespace {
+
+// Stage 1 (5.3) of one group over one row: its three measurements -> (a, b),
+// 1/|(a, b)|, and its amplitude added to the row's IR. A function of its own
+// with restrict-qualified arguments: inside the stage, GCC did not vectorise
+// this loop.
+[[gnu::always_inline]] inline void stage1Group(
+    const float* __restrict m0, const float* __restrict m1, const float* __restrict m2,
+    const float* __restrict cos_theta, const float* __restrict sin_theta,
+    const float* __restrict valid, float* __restrict out_a, float* __restrict out_b,
+    float* __restrict out_inv, float* __restrict row) {
   const float cos1 = std::cos(model::kPhaseStepRad[1]), sin1 = std::sin(model::kPhaseStepRad[1]);
   const float cos2 = std::cos(model::kPhaseStepRad[2]), sin2 = std::sin(model::kPhaseStepRad[2]);
-  const uint8_t* data = raw.data();
-  float m[9][kW];  // one row of the nine measurements, by device column
-  float row[kW];   // one output row before un-mirroring
-
-  // Stage 1 (5.3): nine measurements -> (a, b) per group, and the IR output.
-  for (int y = 0; y < kH; ++y) {
-    const uint32_t row_bit = uint32_t(streamRowOfOutputRow(y)) * uint32_t(kDepthRowBytes) * 8;
-    for (int i = 0; i < 9; ++i) {
-      const uint8_t* sub = data + std::size_t(i) * kSubImageBytes;
-      for (int x = 0; x < kW; ++x) {
-        const uint32_t bit = row_bit + column_bit_[std::size_t(x)];
-        m[i][x] = lut[(load32(sub + bit / 8) >> (bit % 8)) & 0x7FF];
-      }
-    }
-    const std::size_t base = std::size_t(y) * kW;
-    const float* __restrict valid = &valid_[base];
-    for (int x = 0; x < kW; ++x)
-      row[x] = 0.0f;
-    for (int k = 0; k < 3; ++k) {
-      float* __restrict out_a = &s.a[k][base];
-      float* __restrict out_b = &s.b[k][base];
-      float* __restrict out_inv = &s.inv_norm[k][base];
-      const float* __restrict m0 = m[3 * k];
-      const float* __restrict m1 = m[3 * k + 1];
-      const float* __restrict m2 = m[3 * k + 2];
-      const float* __restrict cos_theta = &trig_[2 * std::size_t(k) * kPixels + base];
-      const float* __restrict sin_theta = &trig_[(2 * std::size_t(k) + 1) * kPixels + base];
-      for (int x = 0; x < kW; ++x) {
-        const bool saturated = (m0[x] == kSaturatedMeasurement) | (m1[x] == kSaturatedMeasurement) |
-                               (m2[x] == kSaturatedMeasurement);
-        const bool use = (valid[x] > 0.0f) & !saturated;
-        const float sum_cos = m0[x] + cos1 * m1[x] + cos2 * m2[x];
-        const float sum_sin = sin1 * m1[x] + sin2 * m2[x];
-        const float c = cos_theta[x], sn = sin_theta[x];
-        const float a = use ? c * sum_cos - sn * sum_sin : 0.0f;
-        const float b = use ? -(sn * sum_cos + c * sum_sin) : 0.0f;
-        const float mag2 = a * a + b * b;
-        const float mag = std::sqrt(mag2);
-        out_a[x] = a;
-        out_b[x] = b;
-        const float inv = 1.0f / std::max(mag, 1e-30f);
-        out_inv[x] = mag2 > 0.0f ? inv : 0.0f;
-        const float amplitude = saturated ? 65535.0f : model::kAbMultiplier * mag;
-        row[x] += valid[x] > 0.0f ? amplitude : 0.0f;
-      }
-    }
-    float* ir_row = out.ir.ptr<float>(y);
-    for (int x = 0; x < kW; ++x) {
-      ir_row[kW - 1 - x] = std::min(row[x] * (model::kAbOutputMultiplier / 3.0f), 65535.0f);
-    }
+  for (int x = 0; x < kW; ++x) {
+    const bool saturated = (m0[x] == kSaturatedMeasurement) | (m1[x] == kSaturatedMeasurement) |
+                           (m2[x] == kSaturatedMeasurement);
+    const bool use = (valid[x] > 0.0f) & !saturated;
+    const float sum_cos = m0[x] + cos1 * m1[x] + cos2 * m2[x];
+    const float sum_sin = sin1 * m1[x] + sin2 * m2[x];
+    // A factor, not a select of the products: GCC left those selects
+    // branchy (unvectorised). 0 times a finite product is a zero, maybe
+    // -0, which every later step treats as 0.
+    const float keep = use ? 1.0f : 0.0f;
+    const float c = cos_theta[x], sn = sin_theta[x];
+    const float a = keep * (c * sum_cos - sn * sum_sin);
+    const float b = -keep * (sn * sum_cos + c * sum_sin);
+    const float mag2 = a * a + b * b;
+    const float mag = std::sqrt(mag2);
+    out_a[x] = a;
+    out_b[x] = b;
+    const float inv = 1.0f / std::max(mag, 1e-30f);
+    out_inv[x] = mag2 > 0.0f ? inv : 0.0f;
+    const float amplitude = saturated ? 65535.0f : model::kAbMultiplier * mag;
+    row[x] += valid[x] > 0.0f ? amplitude : 0.0f;
   }
+}
 
-  // Bilateral filter (5.4), stage 2 (5.5) and phase -> depth (5.6), by row.
-  float fa[3][kW], fb[3][kW];
-  for (int y = 0; y < kH; ++y) {
-    const std::size_t base = std::size_t(y) * kW;
-    float* __restrict pass = &s.edge_pass[base];
-    const bool filter_row = options_.bilateral_filter && y > 0 && y < kH - 1;
-    for (int x = 0; x < kW; ++x)
-      pass[x] = 1;
-    for (int k = 0; k < 3; ++k) {
-      std::copy_n(&s.a[k][base], kW, fa[k]);  // border columns pass through
-      std::copy_n(&s.b[k][base], kW, fb[k]);
-      if (filter_row) {
-        // Pair terms of row y (and, at the first row, of row 0), rolling.
-        PairRow& above = s.pairs[k][std::size_t(y - 1) % 2];
-        PairRow& here = s.pairs[k][std::size_t(y) % 2];
-        if (y == 1) {
-          pairRow(&s.a[k][0], &s.b[k][0], &s.inv_norm[k][0], above);
-        }
-        pairRow(&s.a[k][base], &s.b[k][base], &s.inv_norm[k][base], here);
-        bilateralRow(&s.a[k][base], &s.b[k][base], above, here, fa[k], fb[k], pass);
-      }
-    }
-    const float* __restrict xt = &xtable_[base];
-    const float* __restrict zt = &ztable_[base];
-    float* __restrict z_out = &s.z[base];
-    float* __restrict ir_sum_out = &s.ir_sum[base];
-    float* __restrict ambiguous = &s.ambiguous[base];
-    for (int x = 0; x < kW; ++x) {
-      const float amp0 =
-          model::kAbMultiplier * std::sqrt(fa[0][x] * fa[0][x] + fb[0][x] * fb[0][x]);
-      const float amp1 =
-          model::kAbMultiplier * std::sqrt(fa[1][x] * fa[1][x] + fb[1][x] * fb[1][x]);
-      const float amp2 =
-          model::kAbMultiplier * std::sqrt(fa[2][x] * fa[2][x] + fb[2][x] * fb[2][x]);
-      const float ir_sum = amp0 + amp1 + amp2;
-      const bool bright = (std::min(std::min(amp0, amp1), amp2) >= model::kIndividualAbThreshold) &
-                          (ir_sum >= model::kAbThreshold);
-      // 5.5: positions in 0.625 m units modulo 3, 15 and 2, then unwrapping.
-      const float t0 = phaseOf(fb[0][x], fa[0][x]) * (3.0f / kTwoPi);
-      const float t1 = phaseOf(fb[1][x], fa[1][x]) * (15.0f / kTwoPi);
-      const float t2 = phaseOf(fb[2][x], fa[2][x]) * (2.0f / kTwoPi);
-      const float t5 = 3.0f * floorFast((t1 - t0) * 0.333333f + 0.5f) + t0;
-      const float d = std::abs(t5 - t2);
-      const float rho = d - 2.0f * floorFast(d * 0.5f);  // |t5 - t2| mod 2
-      const bool odd = (rho > 0.5f) & (rho < 1.5f);      // one more group-1 period
-      float t6 = odd ? t5 + 15.0f : t5;
-      float t7 = odd ? t1 + 15.0f : t1;
-      const float t8 = 0.5f * (2.0f * floorFast((t6 - t2) * 0.5f + 0.5f) + t2);
-      t6 *= 0.333333f;
-      t7 *= 0.066667f;
-      const float t9 = t6 + t7 + t8;
-      const float t10 = t9 < 0.0f ? 0.0f : 0.333333f * t9;
-      // Consistency: the cycle counts crossed with the unit frequency vector.
-      const float big6 = kTwoPi * t6, big7 = kTwoPi * t7, big8 = kTwoPi * t8;
-      const float e8 = 0.826977f * big7 - 0.110264f * big8;
-      const float e6 = 0.551318f * big8 - 0.826977f * big6;
-      const float e7 = 0.110264f * big6 - 0.551318f * big7;
-      const float norm2 = e6 * e6 + e7 * e7 + e8 * e8;
-      // Below the smallest confidence it always passes, above the largest
-      // never; in between the (rare) pixel is settled below with gamma.
-      const bool between = bright & (norm2 > kMinConfidence2) & (norm2 <= kMaxConfidence2);
-      const float phase = (bright & (norm2 <= kMinConfidence2)) ? t10 : 0.0f;
-      ambiguous[x] = between ? norm2 : 0.0f;
-      z_out[x] = model::depthOfPhase(between ? t10 : phase, xt[x], zt[x]);
-      ir_sum_out[x] = ir_sum;
-    }
-    for (int x = 0; x < kW; ++x) {
-      if (ambiguous[x] > 0.0f) {
-        const float amp_max =
-            model::kAbMultiplier * std::sqrt(std::max({fa[0][x] * fa[0][x] + fb[0][x] * fb[0][x],
-                                                       fa[1][x] * fa[1][x] + fb[1][x] * fb[1][x],
-                                                       fa[2][x] * fa[2][x] + fb[2][x] * fb[2][x]}));
-        if (!confident(amp_max, ambiguous[x]))
-          z_out[x] = 0.0f;
+// Stage 1 (5.3) of row y: nine measurements -> (a, b) per group, and the IR
+// output.
+[[gnu::always_inline]] inline void stage1Row(const DecoderTables& t, const uint8_t* data, int y,
+                                             DecoderRows& r, DecodedDepth& out) {
+  const std::array<float, 2048>& lut = measurementTable();
+  float* __restrict row = r.row;
+  const std::size_t row_byte = std::size_t(streamRowOfOutputRow(y)) * kDepthRowBytes;
+  for (int i = 0; i < 9; ++i) {
+    unpackStreamRow(data + std::size_t(i) * kSubImageBytes + row_byte, r.codes);
+    // Device column 4q + j is storage slot q + 128 j.
+    for (int q = 0; q < kW / 4; ++q) {
+      for (int j = 0; j < 4; ++j) {
+        r.m[i][4 * q + j] = lut[r.codes[q + 128 * j]];
       }
     }
   }
+  const std::size_t base = std::size_t(y) * kW;
+  const float* __restrict valid = &t.valid[base];
+  for (int x = 0; x < kW; ++x)
+    row[x] = 0.0f;
+  for (int k = 0; k < 3; ++k) {
+    float* __restrict out_a = &r.a[k][DecoderRows::slot(y)];
+    float* __restrict out_b = &r.b[k][DecoderRows::slot(y)];
+    float* __restrict out_inv = &r.inv_norm[k][DecoderRows::slot(y)];
+    const float* __restrict m0 = r.m[3 * k];
+    const float* __restrict m1 = r.m[3 * k + 1];
+    const float* __restrict m2 = r.m[3 * k + 2];
+    const float* __restrict cos_theta = &t.trig[2 * std::size_t(k) * kPixels + base];
+    const float* __restrict sin_theta = &t.trig[(2 * std::size_t(k) + 1) * kPixels + base];
+    stage1Group(m0, m1, m2, cos_theta, sin_theta, valid, out_a, out_b, out_inv, row);
+  }
+  float* ir_row = out.ir.ptr<float>(y);
+  for (int x = 0; x < kW; ++x) {
+    ir_row[kW - 1 - x] = std::min(row[x] * (model::kAbOutputMultiplier / 3.0f), 65535.0f);
+  }
+}
 
-  // Edge-aware filter and range clip (5.7), un-mirrored into the output.
+// Stage 2 of row y: bilateral filter (5.4), phase and unwrapping (5.5) and
+// phase -> depth (5.6). Needs stage 1 of rows y - 1 .. y + 1.
+[[gnu::always_inline]] inline void stage2Row(const DecoderTables& t, int y, DecoderRows& r) {
+  const std::size_t base = std::size_t(y) * kW;
+  float* __restrict pass = &r.edge_pass[DecoderRows::slot(y)];
+  const bool filter_row = t.options.bilateral_filter && y > 0 && y < kH - 1;
+  for (int x = 0; x < kW; ++x)
+    pass[x] = 1;
+  for (int k = 0; k < 3; ++k) {
+    const GroupRow mid = r.group(k, y);
+    std::copy_n(mid.a, kW, r.fa[k]);  // border columns pass through
+    std::copy_n(mid.b, kW, r.fb[k]);
+    if (filter_row) {
+      // Pair terms of row y (and, at the first row, of row 0), rolling.
+      PairRow& above = r.pairs[k][std::size_t(y - 1) % 2];
+      PairRow& here = r.pairs[k][std::size_t(y) % 2];
+      const GroupRow up = r.group(k, y - 1), down = r.group(k, y + 1);
+      if (y == 1) {
+        pairRow(up, mid, above);
+      }
+      pairRow(mid, down, here);
+      bilateralRow(up, mid, down, above, here, r.fa[k], r.fb[k], pass);
+    }
+  }
+  const float* __restrict xt = &t.xtable[base];
+  const float* __restrict zt = &t.ztable[base];
+  float* __restrict z_out = &r.z[DecoderRows::slot(y)];
+  float* __restrict ir_sum_out = &r.ir_sum[DecoderRows::slot(y)];
+  for (int x = 0; x < kW; ++x) {
+    const float amp0 =
+        model::kAbMultiplier * std::sqrt(r.fa[0][x] * r.fa[0][x] + r.fb[0][x] * r.fb[0][x]);
+    const float amp1 =
+        model::kAbMultiplier * std::sqrt(r.fa[1][x] * r.fa[1][x] + r.fb[1][x] * r.fb[1][x]);
+    const float amp2 =
+        model::kAbMultiplier * std::sqrt(r.fa[2][x] * r.fa[2][x] + r.fb[2][x] * r.fb[2][x]);
+    const float ir_sum = amp0 + amp1 + amp2;
+    const bool bright = (std::min(std::min(amp0, amp1), amp2) >= model::kIndividualAbThreshold) &
+                        (ir_sum >= model::kAbThreshold);
+    // 5.5: positions in 0.625 m units modulo 3, 15 and 2, then unwrapping.
+    const float t0 = phaseOf(r.fb[0][x], r.fa[0][x]) * (3.0f / kTwoPi);
+    const float t1 = phaseOf(r.fb[1][x], r.fa[1][x]) * (15.0f / kTwoPi);
+    const float t2 = phaseOf(r.fb[2][x], r.fa[2][x]) * (2.0f / kTwoPi);
+    const float t5 = 3.0f * floorFast((t1 - t0) * 0.333333f + 0.5f) + t0;
+    const float d = std::abs(t5 - t2);
+    const float rho = d - 2.0f * floorFast(d * 0.5f);  // |t5 - t2| mod 2
+    const bool odd = (rho > 0.5f) & (rho < 1.5f);      // one more group-1 period
+    float t6 = odd ? t5 + 15.0f : t5;
+    float t7 = odd ? t1 + 15.0f : t1;
+    const float t8 = 0.5f * (2.0f * floorFast((t6 - t2) * 0.5f + 0.5f) + t2);
+    t6 *= 0.333333f;
+    t7 *= 0.066667f;
+    const float t9 = t6 + t7 + t8;
+    const float t10 = t9 < 0.0f ? 0.0f : 0.333333f * t9;
+    // Consistency: the cycle counts crossed with the unit frequency vector.
+    const float big6 = kTwoPi * t6, big7 = kTwoPi * t7, big8 = kTwoPi * t8;
+    const float e8 = 0.826977f * big7 - 0.110264f * big8;
+    const float e6 = 0.551318f * big8 - 0.826977f * big6;
+    const float e7 = 0.110264f * big6 - 0.551318f * big7;
+    const float norm2 = e6 * e6 + e7 * e7 + e8 * e8;
+    // Below the smallest confidence it always passes, above the largest
+    // never; in between the (rare) pixel is settled below with gamma.
+    const bool between = bright & (norm2 > kMinConfidence2) & (norm2 <= kMaxConfidence2);
+    const float phase = (bright & (norm2 <= kMinConfidence2)) ? t10 : 0.0f;
+    r.ambiguous[x] = between ? norm2 : 0.0f;
+    z_out[x] = model::depthOfPhase(between ? t10 : phase, xt[x], zt[x]);
+    ir_sum_out[x] = ir_sum;
+  }
+  for (int x = 0; x < kW; ++x) {
+    if (r.ambiguous[x] > 0.0f) {
+      const float amp_max =
+          model::kAbMultiplier *
+          std::sqrt(std::max({r.fa[0][x] * r.fa[0][x] + r.fb[0][x] * r.fb[0][x],
+                              r.fa[1][x] * r.fa[1][x] + r.fb[1][x] * r.fb[1][x],
+                              r.fa[2][x] * r.fa[2][x] + r.fb[2][x] * r.fb[2][x]}));
+      if (!confident(amp_max, r.ambiguous[x]))
+        z_out[x] = 0.0f;
+    }
+  }
+}
+
+// Stage 3 of row y: edge-aware filter and range clip (5.7), un-mirrored into
+// the output. Needs stage 2 of rows y - 1 .. y + 1.
+[[gnu::always_inline]] inline void stage3Row(const DecoderTables& t, int y, DecoderRows& r,
+                                             DecodedDepth& out) {
   constexpr float kInf = std::numeric_limits<float>::infinity();
-  for (int y = 0; y < kH; ++y) {
-    const std::size_t base = std::size_t(y) * kW;
-    const float* __restrict z = &s.z[base];
-    if (!options_.edge_aware_filter) {
-      std::copy_n(z, kW, row);
-    } else if (y == 0 || y == kH - 1) {
-      for (int x = 0; x < kW; ++x) {
-        row[x] = ((z[x] < options_.min_depth_mm) | (z[x] > options_.max_depth_mm)) ? 0.0f : z[x];
-      }
-    } else {
-      const float* __restrict ir = &s.ir_sum[base];
-      const float* __restrict pass = &s.edge_pass[base];
-      constexpr std::ptrdiff_t w = kW;
-      constexpr std::ptrdiff_t offsets[8] = {-w - 1, -w, -w + 1, -1, 1, w - 1, w, w + 1};
-      for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
-        const float zc = z[x];
-        float sum = ir[x], sum2 = ir[x] * ir[x], z_min = zc, z_max = zc;
-        for (int q = 0; q < 8; ++q) {
-          const std::ptrdiff_t n = x + offsets[q];
-          sum += ir[n];
-          sum2 += ir[n] * ir[n];
-          const bool usable = (pass[n] > 0.0f) & (z[n] > 0.0f);  // the edge-tested depth > 0
-          z_min = std::min(z_min, usable ? z[n] : kInf);
-          z_max = std::max(z_max, usable ? z[n] : -kInf);
-        }
-        const float sigma = std::sqrt(std::max(0.0f, 9.0f * sum2 - sum * sum)) / 9.0f /
-                            std::max(sum / 9.0f, kEdgeAbAvgMinValue);
-        const float d1 = std::abs(zc - z_min), d2 = std::abs(zc - z_max);
-        const float d_avg = 0.5f * (d1 + d2), d_max = std::max(d1, d2);
-        const bool reject = (zc > 0.0f) & (sigma >= kEdgeAbStdDevThreshold) &
-                            (d1 > kEdgeCloseDelta) & (d2 > kEdgeFarDelta) &
-                            (d_max > kEdgeMaxDelta) & (d_avg > kEdgeAvgDelta);
-        const bool in_range = (zc >= options_.min_depth_mm) & (zc <= options_.max_depth_mm);
-        row[x] = (in_range & !reject & (pass[x] > 0.0f)) ? zc : 0.0f;
-      }
-      // Border columns: range clip only (both are always 0 anyway).
-      row[0] = (z[0] < options_.min_depth_mm || z[0] > options_.max_depth_mm) ? 0.0f : z[0];
-      row[kW - 1] = (z[kW - 1] < options_.min_depth_mm || z[kW - 1] > options_.max_depth_mm)
-                        ? 0.0f
-                        : z[kW - 1];
+  float* __restrict row = r.row;
+  const float* __restrict z = &r.z[DecoderRows::slot(y)];
+  if (!t.options.edge_aware_filter) {
+    std::copy_n(z, kW, row);
+  } else if (y == 0 || y == kH - 1) {
+    for (int x = 0; x < kW; ++x) {
+      row[x] = ((z[x] < t.options.min_depth_mm) | (z[x] > t.options.max_depth_mm)) ? 0.0f : z[x];
     }
-    float* depth_row = out.depth_mm.ptr<float>(y);
-    for (int x = 0; x < kW; ++x)
-      depth_row[kW - 1 - x] = row[x];
-  }
-}
-
-void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s, DecodedDepth& out) const {
-  if (loops_ == DecoderLoops::Avx2) {
-    decodeIntoAvx2(raw, s, out);
   } else {
-    decodeIntoBaseline(raw, s, out);
+    const float* __restrict ir = &r.ir_sum[DecoderRows::slot(y)];
+    const float* __restrict pass = &r.edge_pass[DecoderRows::slot(y)];
+    const float* __restrict z_up = &r.z[DecoderRows::slot(y - 1)];
+    const float* __restrict z_down = &r.z[DecoderRows::slot(y + 1)];
+    const float* __restrict ir_up = &r.ir_sum[DecoderRows::slot(y - 1)];
+    const float* __restrict ir_down = &r.ir_sum[DecoderRows::slot(y + 1)];
+    const float* __restrict pass_up = &r.edge_pass[DecoderRows::slot(y - 1)];
+    const float* __restrict pass_down = &r.edge_pass[DecoderRows::slot(y + 1)];
+    for (std::ptrdiff_t x = 1; x < kW - 1; ++x) {
+      const float zc = z[x];
+      float sum = ir[x], sum2 = ir[x] * ir[x], z_min = zc, z_max = zc;
+      const auto neighbour = [&](const float* __restrict zr, const float* __restrict irr,
+                                 const float* __restrict passr,
+                                 std::ptrdiff_t n) LENSLET_INLINE_LAMBDA {
+        sum += irr[n];
+        sum2 += irr[n] * irr[n];
+        const bool usable = (passr[n] > 0.0f) & (zr[n] > 0.0f);  // the edge-tested depth > 0
+        z_min = std::min(z_min, usable ? zr[n] : kInf);
+        z_max = std::max(z_max, usable ? zr[n] : -kInf);
+      };
+      neighbour(z_up, ir_up, pass_up, x - 1);
+      neighbour(z_up, ir_up, pass_up, x);
+      neighbour(z_up, ir_up, pass_up, x + 1);
+      neighbour(z, ir, pass, x - 1);
+      neighbour(z, ir, pass, x + 1);
+      neighbour(z_down, ir_down, pass_down, x - 1);
+      neighbour(z_down, ir_down, pass_down, x);
+      neighbour(z_down, ir_down, pass_down, x + 1);
+      const float sigma = std::sqrt(std::max(0.0f, 9.0f * sum2 - sum * sum)) / 9.0f /
+                          std::max(sum / 9.0f, kEdgeAbAvgMinValue);
+      const float d1 = std::abs(zc - z_min), d2 = std::abs(zc - z_max);
+      const float d_avg = 0.5f * (d1 + d2), d_max = std::max(d1, d2);
+      const bool reject = (zc > 0.0f) & (sigma >= kEdgeAbStdDevThreshold) & (d1 > kEdgeCloseDelta) &
+                          (d2 > kEdgeFarDelta) & (d_max > kEdgeMaxDelta) & (d_avg > kEdgeAvgDelta);
+      const bool in_range = (zc >= t.options.min_depth_mm) & (zc <= t.options.max_depth_mm);
+      row[x] = (in_range & !reject & (pass[x] > 0.0f)) ? zc : 0.0f;
+    }
+    // Border columns: range clip only (both are always 0 anyway).
+    row[0] = (z[0] < t.options.min_depth_mm || z[0] > t.options.max_depth_mm) ? 0.0f : z[0];
+    row[kW - 1] = (z[kW - 1] < t.options.min_depth_mm || z[kW - 1] > t.options.max_depth_mm)
+                      ? 0.0f
+                      : z[kW - 1];
   }
+  float* depth_row = out.depth_mm.ptr<float>(y);
+  for (int x = 0; x < kW; ++x)
+    depth_row[kW - 1 - x] = row[x];
 }
 
-void DepthDecoder::decodeIntoBaseline(std::span<const uint8_t> raw, Scratch& s,
-                                      DecodedDepth& out) const {
-  decodeLoops(raw, s, out);
+// Each stage is its own function, built twice: for baseline x86-64 and for
+// AVX2 + FMA. (Inlined all into one function, GCC left the stage 2 loop
+// unvectorised.)
+struct StageLoops {
+  void (*stage1)(const DecoderTables&, const uint8_t*, int, DecoderRows&, DecodedDepth&);
+  void (*stage2)(const DecoderTables&, int, DecoderRows&);
+  void (*stage3)(const DecoderTables&, int, DecoderRows&, DecodedDepth&);
+};
+
+[[gnu::noinline]] void stage1Baseline(const DecoderTables& t, const uint8_t* data, int y,
+                                      DecoderRows& r, DecodedDepth& out) {
+  stage1Row(t, data, y, r, out);
 }
+[[gnu::noinline]] void stage2Baseline(const DecoderTables& t, int y, DecoderRows& r) {
+  stage2Row(t, y, r);
+}
+[[gnu::noinline]] void stage3Baseline(const DecoderTables& t, int y, DecoderRows& r,
+                                      DecodedDepth& out) {
+  stage3Row(t, y, r, out);
+}
+constexpr StageLoops kBaselineLoops{stage1Baseline, stage2Baseline, stage3Baseline};
 
 #if LENSLET_DECODER_HAS_AVX2
-LENSLET_TARGET_AVX2 void DepthDecoder::decodeIntoAvx2(std::span<const uint8_t> raw, Scratch& s,
-                                                      DecodedDepth& out) const {
-  decodeLoops(raw, s, out);
+[[gnu::noinline]] LENSLET_TARGET_AVX2 void stage1Avx2(const DecoderTables& t, const uint8_t* data,
+                                                      int y, DecoderRows& r, DecodedDepth& out) {
+  stage1Row(t, data, y, r, out);
 }
+[[gnu::noinline]] LENSLET_TARGET_AVX2 void stage2Avx2(const DecoderTables& t, int y,
+                                                      DecoderRows& r) {
+  stage2Row(t, y, r);
+}
+[[gnu::noinline]] LENSLET_TARGET_AVX2 void stage3Avx2(const DecoderTables& t, int y, DecoderRows& r,
+                                                      DecodedDepth& out) {
+  stage3Row(t, y, r, out);
+}
+constexpr StageLoops kAvx2Loops{stage1Avx2, stage2Avx2, stage3Avx2};
 #else
-void DepthDecoder::decodeIntoAvx2(std::span<const uint8_t> raw, Scratch& s,
-                                  DecodedDepth& out) const {
-  decodeLoops(raw, s, out);
-}
+constexpr StageLoops kAvx2Loops = kBaselineLoops;
 #endif
+
+// Step k runs stage 1 on row k, stage 2 on row k - 1 and stage 3 on row k - 2.
+void runStages(const StageLoops& loops, const DecoderTables& t, const uint8_t* data, DecoderRows& r,
+               DecodedDepth& out) {
+  for (int k = 0; k < kH + 2; ++k) {
+    if (k < kH) {
+      loops.stage1(t, data, k, r, out);
+    }
+    if (k >= 1 && k <= kH) {
+      loops.stage2(t, k - 1, r);
+    }
+    if (k >= 2) {
+      loops.stage3(t, k - 2, r, out);
+    }
+  }
+}
+
+}  // namespace
+
+void DepthDecoder::decodeInto(std::span<const uint8_t> raw, Scratch& s, DecodedDepth& out) const {
+  const DecoderTables tables{trig_.data(), valid_.data(), xtable_.data(), ztable_.data(), options_};
+  runStages(loops_ == DecoderLoops::Avx2 ? kAvx2Loops : kBaselineLoops, tables, raw.data(), s.rows,
+            out);
+}
 
 }  // namespace lenslet::kinect2

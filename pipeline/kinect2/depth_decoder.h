@@ -87,18 +87,16 @@ class DepthDecoder {
   // kRawDepthFrameBytes long; another size throws std::invalid_argument.
   DecodedDepth decode(std::span<const uint8_t> raw_frame) const;
 
-  // Pixels whose x/z tables did not converge in the undistortion (logged).
+  // Pixels whose x/z tables did not converge in the undistortion; the
+  // caller reports them (the Kinect v2 camera logs a warning).
   int unconvergedPixels() const { return unconverged_; }
   // The loops this decoder runs: Baseline or Avx2, never Auto.
   DecoderLoops loops() const { return loops_; }
 
  private:
   struct Scratch;
+  // Runs the loops of loops_ (each stage built for baseline x86-64 and for AVX2).
   void decodeInto(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
-  void decodeIntoBaseline(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
-  void decodeIntoAvx2(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
-  // The loops themselves, inlined into both builds above.
-  void decodeLoops(std::span<const uint8_t> raw, Scratch& scratch, DecodedDepth& out) const;
 
   DecoderLoops loops_ = DecoderLoops::Baseline;
   DepthDecoderOptions options_;
@@ -108,7 +106,6 @@ class DepthDecoder {
   // (5.1), theta_k the P0 phase offset of the pixel.
   std::vector<float> trig_;
   std::vector<float> valid_;  // 1 where a pixel is decoded (not columns 0, 511; z table > 0)
-  std::array<uint32_t, kDepthWidth> column_bit_;  // bit of device column x within a stream row
   // Reused between frames; a concurrent decode() allocates its own.
   mutable std::mutex scratch_mutex_;
   std::unique_ptr<Scratch> scratch_;

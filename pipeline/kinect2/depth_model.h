@@ -31,7 +31,7 @@ XZTables computeXZTables(const DepthCameraParams& params);
 // 5.6: unwrapped phase (in units of 2083.333 mm) -> depth in mm, with the
 // emitter-offset correction.
 // Branch-free so that the decoder's loop vectorises.
-inline float depthOfPhase(float phase, float xtable, float ztable) {
+[[gnu::always_inline]] inline float depthOfPhase(float phase, float xtable, float ztable) {
   const float z_lin = ztable * phase;
   const float d = 2.0f * kUnambiguousDistMm * phase;
   const float d2 = d * d > 1e-30f ? d * d : 1e-30f;
