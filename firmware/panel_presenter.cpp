@@ -106,8 +106,9 @@ void PanelPresenter::reconfigure(const UnitConfig& config) {
 }
 
 void PanelPresenter::setEia(cv::Mat eia, std::string preset_name, double depth_mm,
-                            ModelMethod method) {
+                            ModelMethod method, uint64_t camera_sequence) {
   eia_ = std::move(eia);
+  eia_camera_sequence_ = camera_sequence;
   eia_depth_mm_ = depth_mm;
   eia_method_ = method;
   eia_preset_name_ = std::move(preset_name);
@@ -147,7 +148,8 @@ PresentOutcome PanelPresenter::present(bool new_eia, const StatusLines& status, 
                                      eia_depth_mm_,
                                      eia_method_,
                                      status,
-                                     new_eia};
+                                     new_eia,
+                                     eia_camera_sequence_};
   // Only the newest two can still be shown (one in flight, one queued).
   while (in_flight_.size() > 2) {
     in_flight_.erase(in_flight_.begin());
@@ -195,6 +197,7 @@ void PanelPresenter::onFlips(const std::function<bool(const PresentedFrame&)>& s
     frame.depth_mm = record_shown.depth_mm;
     frame.method = record_shown.method;
     frame.status = record_shown.status;
+    frame.camera_sequence = record_shown.camera_sequence;
     if (record_shown.new_eia && dump_every_ > 0 &&
         presented_ % static_cast<uint64_t>(dump_every_) == 0) {
       dumpFrame(frame);

@@ -43,7 +43,8 @@ struct PresentedFrame {
   std::string preset_name;
   double depth_mm = 0;  // the preset the EIA was rendered at
   ModelMethod method = ModelMethod::Polygon;
-  StatusLines status;  // what the status panel showed
+  StatusLines status;            // what the status panel showed
+  uint64_t camera_sequence = 0;  // the camera frame the EIA was rendered from
 };
 
 // What went wrong in one present() that the service must act on.
@@ -73,7 +74,8 @@ class PanelPresenter {
   void reconfigure(const UnitConfig& config);
 
   // The newest rendered EIA, composed from the next present() on.
-  void setEia(cv::Mat eia, std::string preset_name, double depth_mm, ModelMethod method);
+  void setEia(cv::Mat eia, std::string preset_name, double depth_mm, ModelMethod method,
+              uint64_t camera_sequence = 0);
 
   // Composes the panel (the newest EIA, `status` in the status area) and
   // queues it. new_eia false: a status refresh of the same picture.
@@ -111,6 +113,7 @@ class PanelPresenter {
     ModelMethod method = ModelMethod::Polygon;
     StatusLines status;
     bool new_eia = false;  // false: a status refresh of the same picture
+    uint64_t camera_sequence = 0;
   };
 
   // Fills the panel with the background (if `clear`) and places the status
@@ -141,6 +144,7 @@ class PanelPresenter {
   std::string eia_preset_name_;
   double eia_depth_mm_ = 0;
   ModelMethod eia_method_ = ModelMethod::Polygon;
+  uint64_t eia_camera_sequence_ = 0;
   uint64_t next_sequence_ = 0;
   std::map<uint64_t, PanelRecord> in_flight_;  // by display sequence
   std::string fault_;

@@ -250,14 +250,17 @@ void Service::onRendered() {
     return;
   }
   render_fault_.clear();
+  if (on_rendered) {
+    on_rendered(*rendered);
+  }
   presenter_.setEia(std::move(rendered->eia), std::move(rendered->preset_name), rendered->depth_mm,
-                    rendered->method);
+                    rendered->method, rendered->camera_sequence);
   present(true);
 }
 
 void Service::present(bool new_eia) {
-  const PresentOutcome outcome =
-      presenter_.present(new_eia, status_, static_cast<bool>(on_presented));
+  const PresentOutcome outcome = presenter_.present(
+      new_eia, status_, static_cast<bool>(on_presented) && options_.observer_sees_panels);
   if (outcome.eia_wrong_size) {
     render_fault_ = "render: EIA of the wrong size (configuration changed?)";
   }

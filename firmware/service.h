@@ -56,6 +56,9 @@ struct ServiceOptions {
   int dump_every = 0;                  // every K-th presented frame; 0 = never
   // SIGHUP: loads the configuration anew; empty = reload refused.
   std::function<Result<UnitConfig>()> reload;
+  // false: on_presented sees no panel (PresentedFrame::panel empty), so
+  // presenting copies no panel for it (a benchmark that only counts frames).
+  bool observer_sees_panels = true;
 };
 
 class Service {
@@ -75,6 +78,8 @@ class Service {
 
   // Observers, called on the loop thread.
   std::function<void(const PresentedFrame&)> on_presented;
+  // Each EIA taken from the render worker, before it is presented.
+  std::function<void(const RenderedEia&)> on_rendered;
   std::function<void(const hal::ButtonEvent&)> on_button;
 
   // Asks the loop to stop after the current iteration (from the loop thread,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <exception>
 #include <memory>
 #include <utility>
@@ -24,6 +25,14 @@ constexpr int64_t kNsPerTick = 125'000;  // device timestamps are 0.125 ms
 constexpr size_t kColorsKept = 4;
 
 LENSLET_LOG_DEFINE_CATEGORY(Kinect2, "kinect2")
+
+// This thread's CPU time, for the on_decoded probe (not a Clock: it is what
+// the thread ran, not when).
+int64_t threadCpuNs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<int64_t>(t.tv_sec) * kNsPerSecond + t.tv_nsec;
+}
 
 }  // namespace
 
@@ -355,14 +364,16 @@ void Kinect2Camera::work(const std::stop_token& stop) {
     }
     Kinect2DecodeTimes times;
     times.sequence = sequence;
-    int64_t t = clock().nowNs();
-    const auto lap = [&](int64_t& stage_ns) {
-      const int64_t now = clock().nowNs();
+    int64_t t = clock().nowNs(), cpu = threadCpuNs();
+    const auto lap = [&](int64_t& stage_ns, int64_t& stage_cpu_ns) {
+      const int64_t now = clock().nowNs(), now_cpu = threadCpuNs();
       stage_ns = now - t;
+      stage_cpu_ns = now_cpu - cpu;
       t = now;
+      cpu = now_cpu;
     };
     Result<cv::Mat> bgr = jpeg.decode(color);
-    lap(times.colour_ns);
+    lap(times.colour_ns, times.colour_cpu_ns);
     if (!bgr || bgr->cols != k2::kColorWidth || bgr->rows != k2::kColorHeight) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
@@ -371,9 +382,9 @@ void Kinect2Camera::work(const std::stop_token& stop) {
     RgbdFrame frame;
     try {
       const k2::DecodedDepth depth = decoding->decoder.decode(raw);
-      lap(times.depth_ns);
+      lap(times.depth_ns, times.depth_cpu_ns);
       decoding->registration.apply(depth.depth_mm, *bgr, frame.depth_mm, frame.color);
-      lap(times.register_ns);
+      lap(times.register_ns, times.register_cpu_ns);
     } catch (const std::exception&) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;

@@ -53,6 +53,8 @@ struct Kinect2DecodeTimes {
   int64_t colour_ns = 0;  // the 1920x1080 JPEG
   int64_t depth_ns = 0;   // kinect2::DepthDecoder
   int64_t register_ns = 0;
+  // The same on the decode thread's CPU clock (time it actually ran).
+  int64_t colour_cpu_ns = 0, depth_cpu_ns = 0, register_cpu_ns = 0;
 };
 
 struct Kinect2CameraOptions {

@@ -44,6 +44,7 @@ struct Kinect2UsbDouble::State {
   std::vector<std::string> operations;
   std::vector<std::pair<Kinect2Fault, bool>> faults;  // fault, used
   uint32_t frames_sent = 0;
+  std::function<void(uint32_t)> frame_observer;
 
   // Session (reset by open()).
   HostCallScript script;
@@ -249,8 +250,15 @@ void streamLoop(const StatePtr& s) {
     }
     const StreamContent content{c.jpeg, c.raw_depth, c.zero_packets_between};
     pumpFrame(frame, content, faults, color ? &*color : nullptr, depth ? &*depth : nullptr);
-    const std::lock_guard lock(s->mutex);
-    ++s->frames_sent;
+    std::function<void(uint32_t)> observer;
+    {
+      const std::lock_guard lock(s->mutex);
+      ++s->frames_sent;
+      observer = s->frame_observer;
+    }
+    if (observer) {
+      observer(frame);
+    }
   }
 }
 
@@ -531,6 +539,11 @@ std::vector<std::string> Kinect2UsbDouble::violations() const {
 std::vector<std::string> Kinect2UsbDouble::operations() const {
   std::lock_guard lock(state_->mutex);
   return state_->operations;
+}
+
+void Kinect2UsbDouble::setFrameObserver(std::function<void(uint32_t frame)> observer) {
+  const std::lock_guard lock(state_->mutex);
+  state_->frame_observer = std::move(observer);
 }
 
 uint32_t Kinect2UsbDouble::framesSent() const {

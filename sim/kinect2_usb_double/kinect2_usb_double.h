@@ -28,6 +28,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -95,6 +96,12 @@ class Kinect2UsbDouble final : public hal::kinect2::UsbTransport {
   void unplug();
   // The device comes back fresh (a new session: script and sequence restart).
   void replug();
+
+  // Called on the stream thread once frame `frame` (its depth footer's
+  // sequence) has been handed to the host's pools in full: the moment it
+  // arrived at the USB boundary, for a benchmark's latency. Runs on: any
+  // thread; set it before streaming starts.
+  void setFrameObserver(std::function<void(uint32_t frame)> observer);
 
   std::vector<std::string> violations() const;
   std::vector<std::string> operations() const;  // every host operation, in order
