@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <exception>
 #include <memory>
 #include <utility>
@@ -9,6 +10,7 @@
 
 #include "hal/kinect2/color_jpeg_decoder.h"
 #include "hal/kinect2/libusb_transport.h"
+#include "hal/log.h"
 #include "hal/settings_reader.h"
 #include "pipeline/kinect2/color_model.h"
 #include "pipeline/kinect2/color_scale.h"
@@ -23,6 +25,16 @@ namespace {
 
 constexpr int64_t kNsPerTick = 125'000;  // device timestamps are 0.125 ms
 constexpr size_t kColorsKept = 4;
+
+LENSLET_LOG_DEFINE_CATEGORY(Kinect2, "kinect2")
+
+// This thread's CPU time, for the on_decoded probe (not a Clock: it is what
+// the thread ran, not when).
+int64_t threadCpuNs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<int64_t>(t.tv_sec) * kNsPerSecond + t.tv_nsec;
+}
 
 }  // namespace
 
@@ -202,6 +214,12 @@ Result<std::unique_ptr<Kinect2Camera::Session>> Kinect2Camera::openSession() {
     }
   }
   auto decoding = std::make_shared<const Decoding>(*depth, *p0, *color, options_);
+  if (const int unconverged = decoding->decoder.unconvergedPixels(); unconverged > 0) {
+    log(logKinect2(), LogLevel::Warning,
+        "{}: depth undistortion did not converge at {} pixels (their depth is approximate), "
+        "ignoring",
+        name, unconverged);
+  }
   {
     const std::lock_guard lock(mutex_);
     decoding_ = std::move(decoding);
@@ -354,7 +372,18 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       decoding = decoding_;
       generation = generation_;
     }
+    Kinect2DecodeTimes times;
+    times.sequence = sequence;
+    int64_t t = clock().nowNs(), cpu = threadCpuNs();
+    const auto lap = [&](int64_t& stage_ns, int64_t& stage_cpu_ns) {
+      const int64_t now = clock().nowNs(), now_cpu = threadCpuNs();
+      stage_ns = now - t;
+      stage_cpu_ns = now_cpu - cpu;
+      t = now;
+      cpu = now_cpu;
+    };
     Result<cv::Mat> bgr = jpeg.decode(color, decoding->color_eighths);
+    lap(times.colour_ns, times.colour_cpu_ns);
     if (!bgr) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
@@ -363,8 +392,10 @@ void Kinect2Camera::work(const std::stop_token& stop) {
     RgbdFrame frame;
     try {
       const k2::DecodedDepth depth = decoding->decoder.decode(raw);
+      lap(times.depth_ns, times.depth_cpu_ns);
       decoding->registration.apply(depth.depth_mm, *bgr, frame.depth_mm, frame.color,
                                    &frame.fine_color_occluded);
+      lap(times.register_ns, times.register_cpu_ns);
     } catch (const std::exception&) {
       const std::lock_guard lock(mutex_);
       ++stats_.decode_errors;
@@ -381,6 +412,9 @@ void Kinect2Camera::work(const std::stop_token& stop) {
       if (!accepting_ || generation != generation_) {
         continue;  // a frame of a session that has gone
       }
+    }
+    if (options_.on_decoded) {
+      options_.on_decoded(times);
     }
     deliverFrame(std::move(frame));
   }
