@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <vector>
 
@@ -21,9 +22,19 @@ bool visibleFromCamera(const WorldTracer& world, const Vec3& point_mm) {
   return !blocker.has_value();
 }
 
+double cameraIncidenceDeg(const Vec3& point_mm, const Vec3& normal) {
+  const double distance = norm(point_mm);
+  if (!(distance > 0.0)) {
+    return 90.0;
+  }
+  const double c = std::min(1.0, std::abs(dot(normal, point_mm)) / (distance * norm(normal)));
+  return std::acos(c) * 180.0 / std::numbers::pi;
+}
+
 cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
                              const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool,
-                             double near_mm, double far_mm, GroundTruth reference) {
+                             double near_mm, double far_mm, GroundTruth reference,
+                             double max_incidence_deg) {
   cv::Mat eia(display.eiaHeight(), display.eiaWidth(), CV_8UC3, cv::Scalar(0, 0, 0));
   const cv::Vec3b background(spec.background_rgb[2], spec.background_rgb[1],
                              spec.background_rgb[0]);
@@ -73,11 +84,17 @@ cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& di
       world.traceMany(rays, hits);
       // Surfaces outside the working depth range are not part of the
       // displayed model (a capture drops them too), nor, for the
-      // camera-visible reference, surfaces the camera cannot see: look
-      // past them.
+      // camera references, surfaces the camera cannot see (or measure):
+      // look past them.
       const auto shown = [&](const SurfaceSample& s) {
-        return s.point_mm.z >= near_mm && s.point_mm.z <= far_mm &&
-               (reference == GroundTruth::Full || visibleFromCamera(world, s.point_mm));
+        if (!(s.point_mm.z >= near_mm && s.point_mm.z <= far_mm)) {
+          return false;
+        }
+        if (reference == GroundTruth::CameraMeasured &&
+            cameraIncidenceDeg(s.point_mm, s.normal) > max_incidence_deg) {
+          return false;
+        }
+        return reference == GroundTruth::Full || visibleFromCamera(world, s.point_mm);
       };
       for (size_t p = 0; p < rays.size(); ++p) {
         for (int pass = 0; pass < 16 && hits[p] && !shown(*hits[p]); ++pass) {

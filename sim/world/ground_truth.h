@@ -28,18 +28,33 @@ namespace lenslet::sim {
 // Runs on: the calling thread plus the pool's workers.
 //
 // reference CameraVisible keeps only the surface points that the camera
-// sees from its centre (the world frame's origin): what a capture could
-// hold at best. The others (tops, backs, the regions an object hides) are
-// looked through like surfaces outside the working range.
-enum class GroundTruth { Full, CameraVisible };
+// sees from its centre (the world frame's origin). The others (tops, backs,
+// the regions an object hides) are looked through like surfaces outside the
+// working range.
+//
+// reference CameraMeasured keeps, of those, the points the depth camera
+// also measures: the camera's ray meets the surface at no more than
+// max_incidence_deg from its normal. A time-of-flight camera returns no
+// depth beyond that (docs/spec/kinect2-noise.md, "Invalid pixels"; the
+// simulated Kinect v2 drops them at Kinect2SimSpec::max_incidence_deg), and
+// a surface seen that obliquely covers almost no depth pixels however large
+// the display shows it (the display's depth scale is flatter than its
+// lateral one, so it turns such faces toward the viewer). This is what a
+// capture could hold at best.
+enum class GroundTruth { Full, CameraVisible, CameraMeasured };
 cv::Mat renderGroundTruthEia(const WorldTracer& world, const DisplayGeometry& display,
                              const DisplayMapping& map, const RenderSpec& spec, ThreadPool& pool,
                              double near_mm = 0.0,
                              double far_mm = std::numeric_limits<double>::infinity(),
-                             GroundTruth reference = GroundTruth::Full);
+                             GroundTruth reference = GroundTruth::Full,
+                             double max_incidence_deg = 80.0);
 
 // Whether the camera at the world's origin sees `point_mm` (a point on a
 // surface of `world`): nothing lies between them.
 bool visibleFromCamera(const WorldTracer& world, const Vec3& point_mm);
+
+// The angle (degrees) between the camera's ray to `point_mm` and the
+// surface's `normal` there (either side).
+double cameraIncidenceDeg(const Vec3& point_mm, const Vec3& normal);
 
 }  // namespace lenslet::sim

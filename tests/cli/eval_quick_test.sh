@@ -30,8 +30,8 @@ for f in results.csv results.md psnr.png; do
 done
 check "results.csv has the documented header" \
   test "$(head -n 1 "$tmp/a/results.csv")" = "scene,plane_mm,method,psnr_db,ssim,reference"
-check "results.csv has rows for both references" \
-  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f6 | sort -u | tr '\n' ' ')" = "camera_visible full "
+check "results.csv has rows for the three references" \
+  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f6 | sort -u | tr '\n' ' ')" = "camera_measured camera_visible full "
 check "results.csv has rows for four methods" \
   test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f3 | sort -u | tr '\n' ' ')" = "points polygon polygon-edge polygon-outline "
 check "results.csv has the paper's three scenes" \
@@ -97,6 +97,8 @@ check "no method scores lower against the camera-visible reference, and all gain
   test $? -eq 0 || cat "$tmp/visible.txt"
 check "results.md shows the camera-visible table" \
   grep -q '^## Against what the camera sees (reference camera_visible)' "$tmp/a/results.md"
+check "results.md shows the camera-measured table" \
+  grep -q '^## Against what the camera measures (reference camera_measured)' "$tmp/a/results.md"
 
 # Steadiness: one line per scene, and the temporal depth filter steadies each.
 for scene in basic complicated multi; do

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -45,7 +46,45 @@ struct EvalOptions {
   uint64_t seed = 1;
   std::string sheet_scene = "multi";
   std::vector<std::string> scene_files;
+  // Diagnostics: a subset of the paper's table, the camera's artefacts
+  // switched off step by step, and the silhouette and flicker parts skipped.
+  std::vector<std::string> only_scenes;
+  std::vector<double> planes;
+  std::string capture = "kinect";
+  bool table_only = false;
 };
+
+// The capture levels of --capture, each one step further from the real
+// unit: the flying pixels off, then the other random effects (axial noise,
+// colour noise), then the 1 mm quantisation, then the invalidation of grazing surfaces (beyond
+// 80 degrees), then every other invalidation rule too (every pixel with a
+// return keeps its exact depth).
+const std::vector<std::string> kCaptureLevels = {"kinect",          "no-flying",  "no-noise",
+                                                 "no-quantisation", "no-grazing", "exact"};
+
+void applyCaptureLevel(const std::string& level, sim::Kinect2SimSpec& spec) {
+  const auto rank = static_cast<size_t>(
+      std::find(kCaptureLevels.begin(), kCaptureLevels.end(), level) - kCaptureLevels.begin());
+  if (rank >= 1) {
+    spec.flying_pixels = false;
+  }
+  if (rank >= 2) {
+    spec.axial_noise = false;
+    spec.color_noise = false;
+  }
+  if (rank >= 3) {
+    spec.noise = false;  // also the quantisation and the offset
+  }
+  if (rank >= 4) {
+    spec.invalidate_grazing = false;
+  }
+  if (rank >= 5) {
+    spec.edge_filter = false;
+    spec.jump_filter = false;
+    spec.invalidate_grazing = false;
+    spec.invalidate_low_amplitude = false;
+  }
+}
 
 struct MethodSpec {
   const char* name;
@@ -147,11 +186,22 @@ int runEval(const EvalOptions& o) {
   cfg.mapping.scale = ScaleMode::Paper;
   cfg.mapping.near_mm = 500.0;
   cfg.mapping.far_mm = 2000.0;
-  const std::vector<double> planes = {32.0, 43.0, 53.0};
+  const std::vector<double> planes =
+      o.planes.empty() ? std::vector<double>{32.0, 43.0, 53.0} : o.planes;
   auto named_scenes = evalScenes(o.scene_files);
   if (!named_scenes) {
     reportError(cmd, named_scenes.error().message);
     return kExitFailure;
+  }
+  if (!o.only_scenes.empty()) {
+    std::erase_if(*named_scenes, [&](const NamedScene& s) {
+      return std::find(o.only_scenes.begin(), o.only_scenes.end(), s.name) == o.only_scenes.end();
+    });
+    if (named_scenes->empty()) {
+      reportError(cmd, fmt::format("--only {}: no such scene among the evaluated ones",
+                                   fmt::join(o.only_scenes, ", ")));
+      return kExitFailure;
+    }
   }
   std::vector<std::string> scenes;
   for (const NamedScene& s : *named_scenes) {
@@ -164,6 +214,7 @@ int runEval(const EvalOptions& o) {
     return kExitFailure;
   }
   kinect_spec->seed = o.seed;
+  applyCaptureLevel(o.capture, *kinect_spec);
 
   ThreadPool pool(cfg.render.threads);
   std::vector<EvalRow> rows;
@@ -178,8 +229,11 @@ int runEval(const EvalOptions& o) {
     sim::SimulatedKinect2 kinect(named.scene, *kinect_spec, pool.threadCount());
     const RgbdFrame frame = kinect.capture(0.0, 1);
     // The kiosk's range, which drops the wall behind the subject.
-    for (SilhouetteRow& r : silhouetteRows(scene_name, "scene", frame, cfg, 500.0, 2000.0, pool)) {
-      silhouettes.push_back(std::move(r));
+    if (!o.table_only) {
+      for (SilhouetteRow& r :
+           silhouetteRows(scene_name, "scene", frame, cfg, 500.0, 2000.0, pool)) {
+        silhouettes.push_back(std::move(r));
+      }
     }
     const sim::WorldTracer& world = kinect.world();  // the scene at the capture's time
     cfg.mapping.fixed_anchor_mm = world.subjectCentre();
@@ -204,20 +258,42 @@ int runEval(const EvalOptions& o) {
           world, renderer.display(), mapping, cfg.render, pool, cfg.mapping.near_mm,
           cfg.mapping.far_mm, sim::GroundTruth::CameraVisible);
       const cv::Mat visible = reconstructCiir(visible_eia, renderer.display(), z, &pool);
+      const cv::Mat measured_eia = sim::renderGroundTruthEia(
+          world, renderer.display(), mapping, cfg.render, pool, cfg.mapping.near_mm,
+          cfg.mapping.far_mm, sim::GroundTruth::CameraMeasured, kinect_spec->max_incidence_deg);
+      const cv::Mat measured = reconstructCiir(measured_eia, renderer.display(), z, &pool);
       std::vector<SheetTile> ciir_row;
       ciir_row.push_back({fmt::format("ground truth, CIIR {:g} mm", z), truth});
+      if (!o.quick) {
+        for (const auto& [what, image] :
+             {std::pair{"truth-eia", truth_eia}, std::pair{"truth-ciir", truth},
+              std::pair{"visible-eia", visible_eia}, std::pair{"visible-ciir", visible},
+              std::pair{"measured-eia", measured_eia}, std::pair{"measured-ciir", measured}}) {
+          const fs::path file =
+              fs::path(o.out) / fmt::format("{}-{:g}mm-{}.png", scene_name, z, what);
+          if (auto s = writeImage(file, image); !s) {
+            reportError(cmd, s.error().message);
+            return kExitFailure;
+          }
+        }
+      }
       for (const MethodSpec& m : kMethods) {
         const cv::Mat rec = reconstructCiir(eias[m.name], renderer.display(), z, &pool);
         rows.push_back({scene_name, z, m.name, psnrDb(rec, truth), ssimLuma(rec, truth), "full"});
         rows.push_back({scene_name, z, m.name, psnrDb(rec, visible), ssimLuma(rec, visible),
                         "camera_visible"});
+        rows.push_back({scene_name, z, m.name, psnrDb(rec, measured), ssimLuma(rec, measured),
+                        "camera_measured"});
         ciir_row.push_back({fmt::format("{}, CIIR {:g} mm", m.name, z), rec});
         if (!o.quick) {
-          const fs::path file =
-              fs::path(o.out) / fmt::format("{}-{:g}mm-{}-eia.png", scene_name, z, m.name);
-          if (auto s = writeImage(file, eias[m.name]); !s) {
-            reportError(cmd, s.error().message);
-            return kExitFailure;
+          for (const auto& [what, image] :
+               {std::pair{"eia", eias[m.name]}, std::pair{"ciir", rec}}) {
+            const fs::path file =
+                fs::path(o.out) / fmt::format("{}-{:g}mm-{}-{}.png", scene_name, z, m.name, what);
+            if (auto s = writeImage(file, image); !s) {
+              reportError(cmd, s.error().message);
+              return kExitFailure;
+            }
           }
         }
       }
@@ -233,13 +309,16 @@ int runEval(const EvalOptions& o) {
       ++done;
       const double elapsed =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const EvalRow* r = &rows[rows.size() - 8];  // full, visible for each method
+      // Three rows per method: full, camera_visible, camera_measured.
+      const EvalRow* r = &rows[rows.size() - 12];
       fmt::print(stderr,
                  "eval [{}/{}] {} {:g} mm: points {:.1f} dB, polygon {:.1f} dB, polygon-edge "
                  "{:.1f} dB, polygon-outline {:.1f} dB; camera-visible reference {:.1f} / {:.1f} / "
-                 "{:.1f} / {:.1f} dB ({:.0f} s)\n",
-                 done, total, scene_name, z, r[0].psnr_db, r[2].psnr_db, r[4].psnr_db, r[6].psnr_db,
-                 r[1].psnr_db, r[3].psnr_db, r[5].psnr_db, r[7].psnr_db, elapsed);
+                 "{:.1f} / {:.1f} dB; camera-measured reference {:.1f} / {:.1f} / {:.1f} / {:.1f} "
+                 "dB ({:.0f} s)\n",
+                 done, total, scene_name, z, r[0].psnr_db, r[3].psnr_db, r[6].psnr_db, r[9].psnr_db,
+                 r[1].psnr_db, r[4].psnr_db, r[7].psnr_db, r[10].psnr_db, r[2].psnr_db,
+                 r[5].psnr_db, r[8].psnr_db, r[11].psnr_db, elapsed);
     }
     if (make_sheet) {
       sheet.insert(sheet.begin(), std::move(eia_row));
@@ -248,7 +327,8 @@ int runEval(const EvalOptions& o) {
 
   // The other built-in scenes (the kiosk's visitor): silhouettes only, the
   // paper's table keeps its three.
-  for (const std::string& name : sim::builtinSceneNames()) {
+  for (const std::string& name :
+       o.table_only ? std::vector<std::string>{} : sim::builtinSceneNames()) {
     const auto paper = sim::paperSceneNames();
     if (std::find(paper.begin(), paper.end(), name) != paper.end()) {
       continue;
@@ -268,7 +348,7 @@ int runEval(const EvalOptions& o) {
   // Silhouettes of the real frames, over the camera's whole range (what
   // stands behind the subject included). A frame that is not installed is
   // left out with a note.
-  for (const SampleFrame& s : sampleFrames()) {
+  for (const SampleFrame& s : o.table_only ? std::span<const SampleFrame>{} : sampleFrames()) {
     auto frame = loadSampleFrame(s);
     if (!frame) {
       fmt::print(stderr, "eval: {}, ignoring\n", frame.error().message);
@@ -287,7 +367,7 @@ int runEval(const EvalOptions& o) {
   // Steadiness: each scene frozen, filmed again and again, at the start
   // preset with the unit's depth filter.
   std::vector<FlickerRow> flicker;
-  for (const NamedScene& named : *named_scenes) {
+  for (const NamedScene& named : o.table_only ? std::vector<NamedScene>{} : *named_scenes) {
     const std::string& scene_name = named.name;
     const sim::SceneDescription* scene = &named.scene;
     sim::FlickerSetup setup{cfg.display,
@@ -304,12 +384,15 @@ int runEval(const EvalOptions& o) {
                f.filtered_db, f.unfiltered_db);
   }
 
-  const auto bothPlots = [](const std::vector<EvalRow>& all) {
+  const auto allPlots = [](const std::vector<EvalRow>& all) {
     cv::Mat plot;
-    cv::vconcat(plotResults(rowsOf(all, "full")),
-                plotResults(rowsOf(all, "camera_visible"),
-                            "PSNR (dB) of CIIR vs the camera-visible ground truth"),
-                plot);
+    cv::vconcat(
+        std::vector<cv::Mat>{plotResults(rowsOf(all, "full")),
+                             plotResults(rowsOf(all, "camera_visible"),
+                                         "PSNR (dB) of CIIR vs the camera-visible ground truth"),
+                             plotResults(rowsOf(all, "camera_measured"),
+                                         "PSNR (dB) of CIIR vs the camera-measured ground truth")},
+        plot);
     return plot;
   };
   const fs::path out(o.out);
@@ -322,7 +405,7 @@ int runEval(const EvalOptions& o) {
        {writeResultsCsv(out / "results.csv", rows),
         writeSilhouettesCsv(out / "silhouettes.csv", silhouettes),
         writeResultsMarkdown(out / "results.md", rows, flicker, silhouettes, settings),
-        writeImage(out / "psnr.png", bothPlots(rows))}) {
+        writeImage(out / "psnr.png", allPlots(rows))}) {
     if (!s) {
       reportError(cmd, s.error().message);
       return kExitFailure;
@@ -360,6 +443,19 @@ Runner addEvalCommand(CLI::App& app) {
                   "Also evaluate this scene file (sim/scenes format; meshes from PLY/OBJ); "
                   "repeatable")
       ->check(CLI::ExistingFile);
+  sub->add_option("--only", o->only_scenes,
+                  "Diagnostics: evaluate only this scene (built-in or --scene name); repeatable");
+  sub->add_option("--plane", o->planes, "Diagnostics: only this depth plane (mm); repeatable")
+      ->check(CLI::Range(1.0, 500.0));
+  sub->add_option(
+         "--capture", o->capture,
+         "Diagnostics: the simulated camera's artefacts: kinect (all), no-flying (no flying "
+         "pixels), no-noise (and no axial or colour noise), no-quantisation (and no 1 mm steps), "
+         "no-grazing (and no invalidation of grazing surfaces), exact (and no "
+         "invalidation: every return keeps its exact depth)")
+      ->check(CLI::IsMember(kCaptureLevels));
+  sub->add_flag("--table-only", o->table_only,
+                "Diagnostics: only the PSNR table (no silhouettes, no flicker)");
   return [o] { return runEval(*o); };
 }
 

@@ -135,7 +135,6 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
                             const std::vector<SilhouetteRow>& silhouettes,
                             const std::string& settings) {
   const std::vector<EvalRow> rows = rowsOf(all_rows, "full");
-  const std::vector<EvalRow> visible = rowsOf(all_rows, "camera_visible");
   std::string md = "# Lenslet evaluation: PSNR of CIIR reconstructions (Fig. 14 layout)\n\n";
   md += settings + "\n\n";
   md +=
@@ -199,11 +198,27 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
     }
     md += "\n";
   }
-  if (!visible.empty()) {
-    md +=
-        "\n## Against what the camera sees (reference camera_visible)\n\nThe same CIIRs against "
-        "the ground truth restricted to the surface points the camera sees from its centre: "
-        "what a capture could hold at best. PSNR in dB / SSIM.\n\n| plane | method |";
+  struct CameraReference {
+    const char* name;
+    const char* heading;
+    const char* text;
+  };
+  for (const CameraReference& ref :
+       {CameraReference{"camera_visible", "Against what the camera sees",
+                        "the ground truth restricted to the surface points the camera sees from "
+                        "its centre"},
+        CameraReference{"camera_measured", "Against what the camera measures",
+                        "the camera-visible ground truth without the surfaces the camera sees "
+                        "beyond its grazing limit (80 degrees), where it measures no depth: what "
+                        "a capture could hold at best"}}) {
+    const std::vector<EvalRow> visible = rowsOf(all_rows, ref.name);
+    if (visible.empty()) {
+      continue;
+    }
+    md += fmt::format(
+        "\n## {} (reference {})\n\nThe same CIIRs against {}. PSNR in dB / "
+        "SSIM.\n\n| plane | method |",
+        ref.heading, ref.name, ref.text);
     for (const auto& s : scenesOf(visible)) {
       md += fmt::format(" {} |", s);
     }

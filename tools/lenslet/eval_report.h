@@ -21,7 +21,8 @@ struct EvalRow {
   double psnr_db = 0;
   double ssim = 0;
   // The ground truth compared against: "full" (the whole scene) or
-  // "camera_visible" (only what the camera sees from its centre).
+  // "camera_visible" (only what the camera sees from its centre) or
+  // "camera_measured" (of that, what it sees within its grazing limit).
   std::string reference = "full";
 };
 

@@ -2,14 +2,16 @@
 // polygon pipeline's EIA of a noise-free simulated capture of it, under the
 // same camera-to-display mapping, and disagrees once the mapping is off.
 
+#include "sim/world/ground_truth.h"
+
 #include <stdexcept>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "pipeline/eval/ciir.h"
 #include "pipeline/eval/image_metrics.h"
 #include "pipeline/render/frame_renderer.h"
-#include "sim/world/ground_truth.h"
 #include "sim/world/scene_description.h"
 #include "sim/world/simulated_kinect2.h"
 
@@ -147,6 +149,109 @@ TEST(SimWorldGroundTruth, CameraVisibleReferenceDropsWhatTheCameraCannotSee) {
   const int differing = cv::countNonZero(gray);
   EXPECT_GT(differing, 0);
   EXPECT_LT(differing, static_cast<int>(full.total() / 4));
+}
+
+}  // namespace
+}  // namespace lenslet::sim
+
+namespace lenslet::sim {
+namespace {
+
+// The evaluation's own setting (lenslet eval): the paper's lateral scale,
+// the subject's centre at the 43 mm plane, CIIR there, over the lens-array
+// area; a noise-free capture of a plane facing the camera.
+// truth_offset_mm moves the ground truth's anchor sideways (camera mm).
+double paperScaleCiirPsnr(std::string_view scene_text, GroundTruth reference,
+                          double truth_offset_mm = 0.0) {
+  Result<SceneDescription> scene = parseScene(scene_text, "plane.toml", {});
+  Result<Kinect2SimSpec> spec = defaultKinect2SimSpec();
+  if (!scene || !spec) {
+    throw std::runtime_error(!scene ? scene.error().message : spec.error().message);
+  }
+  spec->noise = false;
+  SimulatedKinect2 kinect(*scene, *spec, 2);
+  const RgbdFrame frame = kinect.capture(0.0, 1);
+  ThreadPool pool(2);
+  MappingSpec mapping;
+  mapping.anchor = AnchorMode::Fixed;
+  mapping.fixed_anchor_mm = kinect.world().subjectCentre();
+  mapping.scale = ScaleMode::Paper;
+  mapping.near_mm = 500.0;
+  mapping.far_mm = 2000.0;
+  const RenderSpec render;
+  FrameRenderer renderer(DisplaySpec{}, mapping, MeshSpec{}, render, pool);
+  cv::Mat eia;
+  const FrameResult result = renderer.render(frame, ModelMethod::PolygonOutline, 43.0, eia);
+  DisplayMapping truth_mapping = result.mapping;
+  truth_mapping.anchor_mm.x += truth_offset_mm;
+  const cv::Mat truth = renderGroundTruthEia(kinect.world(), renderer.display(), truth_mapping,
+                                             render, pool, 500.0, 2000.0, reference);
+  return psnrDb(reconstructCiir(eia, renderer.display(), 43.0, &pool),
+                reconstructCiir(truth, renderer.display(), 43.0, &pool));
+}
+
+constexpr std::string_view kTextPoster = R"(
+subject = ["poster"]
+[[object]]
+name = "poster"
+type = "plane"
+width_mm = 1800
+height_mm = 1500
+pose = { position_mm = [0, 0, 1100] }
+texture = { type = "text", text = "LENSLET integral imaging 0123456789 ", rows = 150, colors = ["#141414", "#f2ead2"] }
+)";
+
+TEST(SimWorldGroundTruth, CameraIncidenceIsTheAngleToTheCamerasRay) {
+  EXPECT_NEAR(cameraIncidenceDeg({0, 0, 1000}, {0, 0, -1}), 0.0, 1e-9);
+  EXPECT_NEAR(cameraIncidenceDeg({0, 0, 1000}, {0, 0, 1}), 0.0, 1e-9);  // either side
+  EXPECT_NEAR(cameraIncidenceDeg({0, 0, 1000}, {1, 0, 0}), 90.0, 1e-9);
+  EXPECT_NEAR(cameraIncidenceDeg({1000, 0, 1000}, {0, 0, -1}), 45.0, 1e-9);
+}
+
+// The ball's rim, which the camera sees beyond 80 degrees, is what the
+// camera-measured reference drops: there it shows the poster behind.
+TEST(SimWorldGroundTruth, CameraMeasuredReferenceDropsTheGrazingRim) {
+  Result<SceneDescription> scene = parseScene(kBallBeforePoster, "ball.toml", {});
+  ASSERT_TRUE(scene.ok()) << scene.error().message;
+  const WorldTracer world(*scene, 0.0, 2);
+  ThreadPool pool(2);
+  const DisplayGeometry display(DisplaySpec{});
+  DisplayMapping map;
+  map.anchor_mm = {0, 0, 700};
+  map.scale = 0.2;
+  map.depth_scale = 0.2;
+  map.central_depth_mm = 43.0;
+  const auto render = [&](GroundTruth reference, double max_incidence_deg) {
+    return renderGroundTruthEia(world, display, map, RenderSpec{}, pool, 0.0, 1e9, reference,
+                                max_incidence_deg);
+  };
+  const auto differing = [](const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat diff, gray;
+    cv::absdiff(a, b, diff);
+    cv::cvtColor(diff, gray, cv::COLOR_BGR2GRAY);
+    return cv::countNonZero(gray);
+  };
+  const cv::Mat visible = render(GroundTruth::CameraVisible, 80.0);
+  const cv::Mat measured = render(GroundTruth::CameraMeasured, 80.0);
+  const int rim = differing(visible, measured);
+  EXPECT_GT(rim, 0);
+  // A wider limit drops less, 90 degrees nothing.
+  EXPECT_LT(differing(visible, render(GroundTruth::CameraMeasured, 85.0)), rim);
+  EXPECT_EQ(differing(visible, render(GroundTruth::CameraMeasured, 90.0)), 0);
+}
+
+// No sub-pixel offset between the camera's rays, the mesh, the colour
+// sampling, the display's rays and the CIIR. The comparison can fail: a
+// quarter of a depth pixel (0.75 mm at 1.1 m) sideways costs the text
+// poster 12 dB. (Measured: smooth 59.4 dB, text 46.1 dB, shifted 33.6 dB;
+// what the text loses unshifted is the colour camera's resampling.)
+TEST(SimWorldGroundTruth, ANoiseFreePlaneAtThePapersScaleMatchesItsGroundTruth) {
+  const double smooth = paperScaleCiirPsnr(kPlane, GroundTruth::CameraVisible);
+  const double text = paperScaleCiirPsnr(kTextPoster, GroundTruth::CameraVisible);
+  EXPECT_GT(smooth, 40.0);
+  EXPECT_GT(text, 40.0);
+  const double shifted = paperScaleCiirPsnr(kTextPoster, GroundTruth::CameraVisible, 0.75);
+  EXPECT_LT(shifted, text - 6.0) << text;
 }
 
 }  // namespace
