@@ -26,4 +26,14 @@ SilhouetteFigures measureSilhouettes(const cv::Mat& model_eia, const cv::Mat& po
                                      const DisplayGeometry& display,
                                      const cv::Vec3b& background = cv::Vec3b(0, 0, 0));
 
+// The same two figures against a footprint measured from the depth pixels
+// themselves (depthFootprintMask, each pixel's own tile), with one EIA pixel
+// of tolerance each way for the two rasterisations: skins = the model's lit
+// pixels outside the footprint dilated by 1 px, missing = the footprint
+// eroded by 1 px left unlit. No closing: the tiles already cover what the
+// pixels cover, and nothing more. Same preconditions; `footprint` CV_8UC1.
+SilhouetteFigures measureSilhouettesAgainstFootprint(
+    const cv::Mat& model_eia, const cv::Mat& footprint, const DisplayGeometry& display,
+    const cv::Vec3b& background = cv::Vec3b(0, 0, 0));
+
 }  // namespace lenslet

@@ -40,7 +40,7 @@ check "results.csv has the paper's three scenes" \
 # Silhouettes: a row per polygon method for every real frame and built-in
 # scene, and polygon-outline leaves less unlit than polygon-edge on each.
 check "silhouettes.csv has the documented header" \
-  test "$(head -n 1 "$tmp/a/silhouettes.csv")" = "source,kind,method,skins_percent,missing_percent"
+  test "$(head -n 1 "$tmp/a/silhouettes.csv")" = "source,kind,method,skins_percent,missing_percent,tile_skins_percent,tile_missing_percent"
 for source in kinect2-overhead pcl-milk-carton tum-fr3-office basic complicated multi visitor; do
   check "silhouettes.csv has $source for three methods" \
     test "$(grep -c "^$source," "$tmp/a/silhouettes.csv")" -eq 3

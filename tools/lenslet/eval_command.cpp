@@ -23,6 +23,7 @@
 #include "pipeline/camera/frame_io.h"
 #include "pipeline/camera/sample_frames.h"
 #include "pipeline/eval/ciir.h"
+#include "pipeline/eval/depth_footprint.h"
 #include "pipeline/eval/image_metrics.h"
 #include "pipeline/eval/silhouette_figures.h"
 #include "pipeline/render/frame_renderer.h"
@@ -52,6 +53,7 @@ struct EvalOptions {
   std::vector<double> planes;
   std::string capture = "kinect";
   bool table_only = false;
+  bool silhouettes_only = false;
 };
 
 // The capture levels of --capture, each one step further from the real
@@ -136,7 +138,8 @@ Result<std::vector<NamedScene>> evalScenes(const std::vector<std::string>& files
 // array, its centre at 43 mm; the polygon methods against the point cloud.
 std::vector<SilhouetteRow> silhouetteRows(const std::string& source, const std::string& kind,
                                           const RgbdFrame& frame, const UnitConfig& cfg,
-                                          double near_mm, double far_mm, ThreadPool& pool) {
+                                          double near_mm, double far_mm, ThreadPool& pool,
+                                          const std::string& image_dir = {}) {
   MappingSpec mapping = cfg.mapping;
   mapping.anchor = AnchorMode::Auto;
   mapping.scale = ScaleMode::Fill;
@@ -145,7 +148,9 @@ std::vector<SilhouetteRow> silhouetteRows(const std::string& source, const std::
   mapping.far_mm = far_mm;
   FrameRenderer renderer(cfg.display, mapping, cfg.mesh, cfg.render, pool);
   cv::Mat points;
-  renderer.render(frame, ModelMethod::Points, 43.0, points);
+  const FrameResult r = renderer.render(frame, ModelMethod::Points, 43.0, points);
+  const cv::Mat tiles = depthFootprintMask(frame.depth_mm, DepthRayTable(frame.camera.depth),
+                                           r.mapping, near_mm, far_mm, renderer.display());
   const cv::Vec3b background(cfg.render.background_rgb[2], cfg.render.background_rgb[1],
                              cfg.render.background_rgb[0]);
   std::vector<SilhouetteRow> rows;
@@ -156,7 +161,15 @@ std::vector<SilhouetteRow> silhouetteRows(const std::string& source, const std::
     cv::Mat eia;
     renderer.render(frame, m.method, 43.0, eia);
     const SilhouetteFigures f = measureSilhouettes(eia, points, renderer.display(), background);
-    rows.push_back({source, kind, m.name, f.skins, f.missing});
+    const SilhouetteFigures t =
+        measureSilhouettesAgainstFootprint(eia, tiles, renderer.display(), background);
+    rows.push_back({source, kind, m.name, f.skins, f.missing, t.skins, t.missing});
+    if (!image_dir.empty()) {
+      const auto dir = std::filesystem::path(image_dir);
+      (void)writeImage(dir / fmt::format("silhouettes-{}-{}.png", source, m.name), eia);
+      (void)writeImage(dir / fmt::format("silhouettes-{}-points.png", source), points);
+      (void)writeImage(dir / fmt::format("silhouettes-{}-tiles.png", source), tiles);
+    }
   }
   return rows;
 }
@@ -230,10 +243,13 @@ int runEval(const EvalOptions& o) {
     const RgbdFrame frame = kinect.capture(0.0, 1);
     // The kiosk's range, which drops the wall behind the subject.
     if (!o.table_only) {
-      for (SilhouetteRow& r :
-           silhouetteRows(scene_name, "scene", frame, cfg, 500.0, 2000.0, pool)) {
+      for (SilhouetteRow& r : silhouetteRows(scene_name, "scene", frame, cfg, 500.0, 2000.0, pool,
+                                             o.quick ? std::string() : o.out)) {
         silhouettes.push_back(std::move(r));
       }
+    }
+    if (o.silhouettes_only) {
+      continue;
     }
     const sim::WorldTracer& world = kinect.world();  // the scene at the capture's time
     cfg.mapping.fixed_anchor_mm = world.subjectCentre();
@@ -340,7 +356,8 @@ int runEval(const EvalOptions& o) {
     }
     sim::SimulatedKinect2 kinect(*scene, *kinect_spec, pool.threadCount());
     const RgbdFrame frame = kinect.capture(0.0, 1);
-    for (SilhouetteRow& r : silhouetteRows(name, "scene", frame, cfg, 500.0, 2000.0, pool)) {
+    for (SilhouetteRow& r : silhouetteRows(name, "scene", frame, cfg, 500.0, 2000.0, pool,
+                                           o.quick ? std::string() : o.out)) {
       silhouettes.push_back(std::move(r));
     }
   }
@@ -354,20 +371,24 @@ int runEval(const EvalOptions& o) {
       fmt::print(stderr, "eval: {}, ignoring\n", frame.error().message);
       continue;
     }
-    for (SilhouetteRow& r :
-         silhouetteRows(s.name, "real frame", *frame, cfg, 500.0, 4500.0, pool)) {
+    for (SilhouetteRow& r : silhouetteRows(s.name, "real frame", *frame, cfg, 500.0, 4500.0, pool,
+                                           o.quick ? std::string() : o.out)) {
       silhouettes.push_back(std::move(r));
     }
   }
   for (const SilhouetteRow& r : silhouettes) {
-    fmt::print(stderr, "eval silhouettes {} {}: skins {:.2f} %, missing {:.2f} %\n", r.source,
-               r.method, 100.0 * r.skins, 100.0 * r.missing);
+    fmt::print(stderr,
+               "eval silhouettes {} {}: skins {:.2f} %, missing {:.2f} %; against the depth "
+               "pixels' tiles: skins {:.2f} %, missing {:.2f} %\n",
+               r.source, r.method, 100.0 * r.skins, 100.0 * r.missing, 100.0 * r.tile_skins,
+               100.0 * r.tile_missing);
   }
 
   // Steadiness: each scene frozen, filmed again and again, at the start
   // preset with the unit's depth filter.
   std::vector<FlickerRow> flicker;
-  for (const NamedScene& named : o.table_only ? std::vector<NamedScene>{} : *named_scenes) {
+  for (const NamedScene& named :
+       o.table_only || o.silhouettes_only ? std::vector<NamedScene>{} : *named_scenes) {
     const std::string& scene_name = named.name;
     const sim::SceneDescription* scene = &named.scene;
     sim::FlickerSetup setup{cfg.display,
@@ -456,6 +477,9 @@ Runner addEvalCommand(CLI::App& app) {
       ->check(CLI::IsMember(kCaptureLevels));
   sub->add_flag("--table-only", o->table_only,
                 "Diagnostics: only the PSNR table (no silhouettes, no flicker)");
+  sub->add_flag("--silhouettes-only", o->silhouettes_only,
+                "Diagnostics: only the silhouette figures (no PSNR table, no flicker)")
+      ->excludes("--table-only");
   return [o] { return runEval(*o); };
 }
 

@@ -122,10 +122,12 @@ Status writeResultsCsv(const std::filesystem::path& path, const std::vector<Eval
 
 Status writeSilhouettesCsv(const std::filesystem::path& path,
                            const std::vector<SilhouetteRow>& rows) {
-  std::string text = "source,kind,method,skins_percent,missing_percent\n";
+  std::string text =
+      "source,kind,method,skins_percent,missing_percent,tile_skins_percent,tile_missing_percent\n";
   for (const auto& r : rows) {
-    text += fmt::format("{},{},{},{:.3f},{:.3f}\n", r.source, r.kind, r.method, 100.0 * r.skins,
-                        100.0 * r.missing);
+    text += fmt::format("{},{},{},{:.3f},{:.3f},{:.3f},{:.3f}\n", r.source, r.kind, r.method,
+                        100.0 * r.skins, 100.0 * r.missing, 100.0 * r.tile_skins,
+                        100.0 * r.tile_missing);
   }
   return writeText(path, text);
 }
@@ -241,16 +243,23 @@ Status writeResultsMarkdown(const std::filesystem::path& path, const std::vector
   if (!silhouettes.empty()) {
     md += fmt::format(
         "\n## Silhouettes\n\nAt the kiosk's framing (the subject fills the array, its centre at "
-        "43 mm), each polygon model's EIA against the point cloud's: skins = % of the model's lit "
-        "pixels outside the point cloud's footprint dilated by 3 px, missing = % of that "
-        "footprint closed by 5 px left unlit. Goal: at most {:g} % skins and {:g} % missing.\n\n"
-        "| source | kind | method | skins % | missing % | goal |\n| --- | --- | --- | --- | --- | "
-        "--- |\n",
+        "43 mm), each polygon model's EIA against the capture's footprint, by two measures. "
+        "Points (the issue's): skins = % of the model's lit pixels outside the point cloud's "
+        "footprint dilated by 3 px, missing = % of that footprint closed by 5 px left unlit. "
+        "Tiles: the same against each valid depth pixel's own square projected through every "
+        "lens, with 1 px of tolerance (dilated for skins, eroded for missing, no closing). Goal: "
+        "at most {:g} % skins and {:g} % missing.\n\n"
+        "| source | kind | method | skins % | missing % | goal | tile skins % | tile missing % | "
+        "goal (tiles) |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
         100.0 * kSkinsGoal, 100.0 * kMissingGoal);
+    const auto met = [](double skins, double missing) {
+      return skins <= kSkinsGoal && missing <= kMissingGoal ? "met" : "missed";
+    };
     for (const SilhouetteRow& r : silhouettes) {
-      const bool met = r.skins <= kSkinsGoal && r.missing <= kMissingGoal;
-      md += fmt::format("| {} | {} | {} | {:.2f} | {:.2f} | {} |\n", r.source, r.kind, r.method,
-                        100.0 * r.skins, 100.0 * r.missing, met ? "met" : "missed");
+      md += fmt::format("| {} | {} | {} | {:.2f} | {:.2f} | {} | {:.2f} | {:.2f} | {} |\n",
+                        r.source, r.kind, r.method, 100.0 * r.skins, 100.0 * r.missing,
+                        met(r.skins, r.missing), 100.0 * r.tile_skins, 100.0 * r.tile_missing,
+                        met(r.tile_skins, r.tile_missing));
     }
   }
   if (!flicker.empty()) {

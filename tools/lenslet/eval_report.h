@@ -50,11 +50,15 @@ struct SilhouetteRow {
   std::string method;  // polygon, polygon-edge, polygon-outline
   double skins = 0;
   double missing = 0;
+  // The same against the depth pixels' own tiles (measureSilhouettesAgainstFootprint).
+  double tile_skins = 0;
+  double tile_missing = 0;
 };
 
 Status writeResultsCsv(const std::filesystem::path& path, const std::vector<EvalRow>& rows);
 // Also states each scene's flicker as `flicker <scene>: <value> dB`.
-// Header: source,kind,method,skins_percent,missing_percent.
+// Header: source,kind,method,skins_percent,missing_percent,tile_skins_percent,
+// tile_missing_percent.
 Status writeSilhouettesCsv(const std::filesystem::path& path,
                            const std::vector<SilhouetteRow>& rows);
 // Also has the silhouette table, each row marked against the goal (at most
