@@ -5,8 +5,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include <opencv2/imgproc.hpp>
-
 namespace lenslet {
 
 namespace {
@@ -22,6 +20,20 @@ Vec3 rayAt(const DepthRayTable& rays, double x, double y) {
   return top * (1.0 - fy) + bottom * fy;
 }
 
+// Whether (x, y) lies in the quad (a, b, c, d), convex, in either winding;
+// its edges count as inside.
+bool insideQuad(const std::array<double, 4>& qx, const std::array<double, 4>& qy, double x,
+                double y) {
+  bool positive = false, negative = false;
+  for (size_t k = 0; k < 4; ++k) {
+    const size_t n = (k + 1) % 4;
+    const double cross = (qx[n] - qx[k]) * (y - qy[k]) - (qy[n] - qy[k]) * (x - qx[k]);
+    positive = positive || cross > 0.0;
+    negative = negative || cross < 0.0;
+  }
+  return !(positive && negative);
+}
+
 }  // namespace
 
 cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
@@ -35,8 +47,6 @@ cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
   const double p = display.lensPitch();
   const double g = display.gap();
   const int nx = display.lensesX(), ny = display.lensesY();
-  constexpr int kShift = 8;  // sub-pixel bits of the polygon fill
-  constexpr double kUnit = 1 << kShift;
   const std::array<std::array<int, 2>, 4> corners = {{{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}};
   for (int v = 0; v < depth_mm.rows; ++v) {
     const float* row = depth_mm.ptr<float>(v);
@@ -72,26 +82,31 @@ cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
         for (int i = i_lo; i <= i_hi; ++i) {
           const LensIndex lens{i, j};
           const PixelSpan cols = display.columnSpan(i), rws = display.rowSpan(j);
-          std::array<cv::Point, 4> poly;
+          std::array<double, 4> qx{}, qy{};
           double px_lo = 1e300, px_hi = -1e300, py_lo = 1e300, py_hi = -1e300;
           for (size_t k = 0; k < 4; ++k) {
             const Vec3 q = display.projectThroughLens(tile[k], lens);
-            const double px = display.pixelCoordX(q.x) - cols.begin;
-            const double py = display.pixelCoordY(q.y) - rws.begin;
-            px_lo = std::min(px_lo, px);
-            px_hi = std::max(px_hi, px);
-            py_lo = std::min(py_lo, py);
-            py_hi = std::max(py_hi, py);
-            poly[k] = cv::Point(static_cast<int>(std::lround(px * kUnit)),
-                                static_cast<int>(std::lround(py * kUnit)));
+            qx[k] = display.pixelCoordX(q.x) - cols.begin;
+            qy[k] = display.pixelCoordY(q.y) - rws.begin;
+            px_lo = std::min(px_lo, qx[k]);
+            px_hi = std::max(px_hi, qx[k]);
+            py_lo = std::min(py_lo, qy[k]);
+            py_hi = std::max(py_hi, qy[k]);
           }
-          // Pixel centres sit at integers: the cell spans [-0.5, size - 0.5).
-          if (px_hi < -0.5 || py_hi < -0.5 || px_lo > cols.size() - 0.5 ||
-              py_lo > rws.size() - 0.5) {
-            continue;
+          // A pixel is covered when its centre (at integer coordinates) lies
+          // in the projected tile, as a display ray through it would hit it.
+          const int x0 = std::max(0, static_cast<int>(std::ceil(px_lo)));
+          const int x1 = std::min(cols.size() - 1, static_cast<int>(std::floor(px_hi)));
+          const int y0 = std::max(0, static_cast<int>(std::ceil(py_lo)));
+          const int y1 = std::min(rws.size() - 1, static_cast<int>(std::floor(py_hi)));
+          for (int y = y0; y <= y1; ++y) {
+            uint8_t* out = mask.ptr<uint8_t>(rws.begin + y) + cols.begin;
+            for (int x = x0; x <= x1; ++x) {
+              if (insideQuad(qx, qy, x, y)) {
+                out[x] = 255;
+              }
+            }
           }
-          cv::Mat cell = mask(cv::Rect(cols.begin, rws.begin, cols.size(), rws.size()));
-          cv::fillConvexPoly(cell, poly.data(), 4, cv::Scalar(255), cv::LINE_8, kShift);
         }
       }
     }
