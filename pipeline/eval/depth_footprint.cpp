@@ -4,6 +4,9 @@
 #include <array>
 #include <cmath>
 #include <stdexcept>
+#include <utility>
+
+#include "pipeline/mesh/depth_discontinuity.h"
 
 namespace lenslet {
 
@@ -38,7 +41,7 @@ bool insideQuad(const std::array<double, 4>& qx, const std::array<double, 4>& qy
 
 cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
                            const DisplayMapping& map, double near_mm, double far_mm,
-                           const DisplayGeometry& display) {
+                           const DisplayGeometry& display, const MeshSpec& mesh) {
   if (depth_mm.type() != CV_32FC1 || depth_mm.cols != rays.width() ||
       depth_mm.rows != rays.height()) {
     throw std::invalid_argument("depthFootprintMask: depth image does not match the ray table");
@@ -47,6 +50,7 @@ cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
   const double p = display.lensPitch();
   const double g = display.gap();
   const int nx = display.lensesX(), ny = display.lensesY();
+  const DepthDiscontinuityRule rule(mesh);
   const std::array<std::array<int, 2>, 4> corners = {{{-1, -1}, {1, -1}, {1, 1}, {-1, 1}}};
   for (int v = 0; v < depth_mm.rows; ++v) {
     const float* row = depth_mm.ptr<float>(v);
@@ -55,11 +59,53 @@ cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
       if (!(z > 0.0 && z >= near_mm && z <= far_mm)) {
         continue;
       }
+      const auto sameSurface = [&](int nu, int nv) {
+        if (nu < 0 || nv < 0 || nu >= depth_mm.cols || nv >= depth_mm.rows) {
+          return false;
+        }
+        const double zn = depth_mm.at<float>(nv, nu);
+        const Vec3 a = rays.ray(u, v), b = rays.ray(nu, nv);
+        return zn > 0.0 && zn >= near_mm && zn <= far_mm &&
+               rule.continuous(z, zn, std::hypot(a.x - b.x, a.y - b.y));
+      };
+      // A flying pixel (a mixture of two surfaces, docs/spec/kinect2-noise.md)
+      // lies on neither: a reading with readings around it but on the
+      // surface of none of them covers nothing.
+      bool any_neighbour = false, any_same = false;
+      for (int dv = -1; dv <= 1; ++dv) {
+        for (int du = -1; du <= 1; ++du) {
+          const int nu = u + du, nv = v + dv;
+          if ((du == 0 && dv == 0) || nu < 0 || nv < 0 || nu >= depth_mm.cols ||
+              nv >= depth_mm.rows) {
+            continue;
+          }
+          const double zn = depth_mm.at<float>(nv, nu);
+          any_neighbour = any_neighbour || (zn > 0.0 && zn >= near_mm && zn <= far_mm);
+          any_same = any_same || sameSurface(nu, nv);
+        }
+      }
+      if (any_neighbour && !any_same) {
+        continue;
+      }
       std::array<Vec3, 4> tile;
       double x_lo = 1e300, x_hi = -1e300, y_lo = 1e300, y_hi = -1e300, reach = 0.0;
       for (size_t k = 0; k < 4; ++k) {
-        const Vec3 ray = rayAt(rays, u + 0.5 * corners[k][0], v + 0.5 * corners[k][1]);
-        tile[k] = map.toDisplay(ray * z);
+        const int du = corners[k][0], dv = corners[k][1];
+        const Vec3 ray = rayAt(rays, u + 0.5 * du, v + 0.5 * dv);
+        // The corner is shared with the neighbours around it that lie on the
+        // same surface (by the Kinect's noise, as the mesh decides it): its
+        // depth is their mean, so that the tiles of a slanted or grazing
+        // surface meet instead of leaving steps between them.
+        double sum = z;
+        int count = 1;
+        for (const auto& [nu, nv] :
+             {std::pair{u + du, v}, std::pair{u, v + dv}, std::pair{u + du, v + dv}}) {
+          if (sameSurface(nu, nv)) {
+            sum += depth_mm.at<float>(nv, nu);
+            ++count;
+          }
+        }
+        tile[k] = map.toDisplay(ray * (sum / count));
         if (tile[k].z == 0.0) {
           return mask;  // a point on the lens plane projects nowhere; never at our mappings
         }

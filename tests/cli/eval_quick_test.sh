@@ -50,6 +50,12 @@ awk -F, 'NR > 1 { m[$1 "," $3] = $5; src[$1] = 1 }
         exit bad > 0 }' "$tmp/a/silhouettes.csv" >"$tmp/sil.txt"
 check "polygon-outline leaves less unlit than polygon-edge everywhere" test $? -eq 0 || cat "$tmp/sil.txt"
 check "results.md has the silhouette table" grep -q '^## Silhouettes' "$tmp/a/results.md"
+# Against the depth pixels' own tiles polygon-outline keeps its skins within
+# the goal (0.5 %) on every frame.
+awk -F, 'NR > 1 && $3 == "polygon-outline" && !($6 <= 0.5) { print $1 ": " $6 " %"; bad++ }
+  END { exit bad > 0 }' "$tmp/a/silhouettes.csv" >"$tmp/tiles.txt"
+check "polygon-outline's skins against the depth pixels' tiles are within 0.5 % everywhere" \
+  test $? -eq 0 || cat "$tmp/tiles.txt"
 
 # What the paper's comparison must show in our simulation (docs/RESULTS.md):
 # both polygon methods beat the point cloud in SSIM in every cell, in PSNR in

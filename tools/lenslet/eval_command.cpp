@@ -149,8 +149,9 @@ std::vector<SilhouetteRow> silhouetteRows(const std::string& source, const std::
   FrameRenderer renderer(cfg.display, mapping, cfg.mesh, cfg.render, pool);
   cv::Mat points;
   const FrameResult r = renderer.render(frame, ModelMethod::Points, 43.0, points);
-  const cv::Mat tiles = depthFootprintMask(frame.depth_mm, DepthRayTable(frame.camera.depth),
-                                           r.mapping, near_mm, far_mm, renderer.display());
+  const cv::Mat tiles =
+      depthFootprintMask(frame.depth_mm, DepthRayTable(frame.camera.depth), r.mapping, near_mm,
+                         far_mm, renderer.display(), cfg.mesh);
   const cv::Vec3b background(cfg.render.background_rgb[2], cfg.render.background_rgb[1],
                              cfg.render.background_rgb[0]);
   std::vector<SilhouetteRow> rows;
