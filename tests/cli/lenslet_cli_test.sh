@@ -689,8 +689,8 @@ EOT
 run eval --quick --scene "$TMP/own_scene.toml" --out "$TMP/eval_own"
 expect_rc 0
 expect_stderr "eval [" " own 43 mm: points "
-[ "$(grep -c '^own,' "$TMP/eval_own/results.csv" 2>/dev/null)" = 24 ] ||
-  fail "results.csv lacks the 24 rows of scene 'own' (3 planes x 4 methods x 2 references)"
+[ "$(grep -c '^own,' "$TMP/eval_own/results.csv" 2>/dev/null)" = 36 ] ||
+  fail "results.csv lacks the 36 rows of scene 'own' (3 planes x 4 methods x 3 references)"
 [ "$(grep -c '^own,scene,' "$TMP/eval_own/silhouettes.csv" 2>/dev/null)" = 3 ] ||
   fail "silhouettes.csv lacks the 3 rows of scene 'own'"
 expect_in "$TMP/eval_own/results.md" "flicker own: " "| own |"
