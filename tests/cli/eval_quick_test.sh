@@ -30,8 +30,8 @@ for f in results.csv results.md psnr.png; do
 done
 check "results.csv has the documented header" \
   test "$(head -n 1 "$tmp/a/results.csv")" = "scene,plane_mm,method,psnr_db,ssim,reference"
-check "results.csv has rows for both references" \
-  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f6 | sort -u | tr '\n' ' ')" = "camera_visible full "
+check "results.csv has rows for the three references" \
+  test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f6 | sort -u | tr '\n' ' ')" = "camera_measured camera_visible full "
 check "results.csv has rows for four methods" \
   test "$(tail -n +2 "$tmp/a/results.csv" | cut -d, -f3 | sort -u | tr '\n' ' ')" = "points polygon polygon-edge polygon-outline "
 check "results.csv has the paper's three scenes" \
@@ -40,7 +40,7 @@ check "results.csv has the paper's three scenes" \
 # Silhouettes: a row per polygon method for every real frame and built-in
 # scene, and polygon-outline leaves less unlit than polygon-edge on each.
 check "silhouettes.csv has the documented header" \
-  test "$(head -n 1 "$tmp/a/silhouettes.csv")" = "source,kind,method,skins_percent,missing_percent"
+  test "$(head -n 1 "$tmp/a/silhouettes.csv")" = "source,kind,method,skins_percent,missing_percent,tile_skins_percent,tile_missing_percent"
 for source in kinect2-overhead pcl-milk-carton tum-fr3-office basic complicated multi visitor; do
   check "silhouettes.csv has $source for three methods" \
     test "$(grep -c "^$source," "$tmp/a/silhouettes.csv")" -eq 3
@@ -50,6 +50,12 @@ awk -F, 'NR > 1 { m[$1 "," $3] = $5; src[$1] = 1 }
         exit bad > 0 }' "$tmp/a/silhouettes.csv" >"$tmp/sil.txt"
 check "polygon-outline leaves less unlit than polygon-edge everywhere" test $? -eq 0 || cat "$tmp/sil.txt"
 check "results.md has the silhouette table" grep -q '^## Silhouettes' "$tmp/a/results.md"
+# Against the depth pixels' own tiles polygon-outline keeps its skins within
+# the goal (0.5 %) on every frame.
+awk -F, 'NR > 1 && $3 == "polygon-outline" && !($6 <= 0.5) { print $1 ": " $6 " %"; bad++ }
+  END { exit bad > 0 }' "$tmp/a/silhouettes.csv" >"$tmp/tiles.txt"
+check "polygon-outline's skins against the depth pixels' tiles are within 0.5 % everywhere" \
+  test $? -eq 0 || cat "$tmp/tiles.txt"
 
 # What the paper's comparison must show in our simulation (docs/RESULTS.md):
 # both polygon methods beat the point cloud in SSIM in every cell, in PSNR in
@@ -97,6 +103,8 @@ check "no method scores lower against the camera-visible reference, and all gain
   test $? -eq 0 || cat "$tmp/visible.txt"
 check "results.md shows the camera-visible table" \
   grep -q '^## Against what the camera sees (reference camera_visible)' "$tmp/a/results.md"
+check "results.md shows the camera-measured table" \
+  grep -q '^## Against what the camera measures (reference camera_measured)' "$tmp/a/results.md"
 
 # Steadiness: one line per scene, and the temporal depth filter steadies each.
 for scene in basic complicated multi; do
