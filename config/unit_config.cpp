@@ -156,6 +156,9 @@ void readDepthFilter(TableReader& t, UnitConfig& c) {
   t.get("alpha", f.alpha, 0.01, 1.0, "1 = no filtering");
   t.get("gate_sigmas", f.gate_sigmas, 0.5, 20.0, "noise sigmas");
   t.get("noise_scale", f.noise_scale, 0.1, 20.0, "of the Kinect v2 model");
+  t.get("neighbour_slope", f.neighbour_slope, 0.0, 0.2, "of the depth");
+  t.get("min_depth_support", f.min_depth_support, 0, 8, "neighbours");
+  t.get("min_hole_support", f.min_hole_support, 0, 8, "neighbours");
 }
 
 void readRender(TableReader& t, UnitConfig& c) {

@@ -141,18 +141,113 @@ TEST(TemporalDepthFilter, SlowMotionLagsLessThanOneFrame) {
   EXPECT_LT(worst, 1.0);  // 1 mm = one frame of this motion
 }
 
-TEST(TemporalDepthFilter, AOneFrameHoleIsBridgedAndALastingOneShows) {
+// A hole the size of a region (a visitor stepping out of range) is shown one
+// frame late, like any change; a lone pixel without depth (a dropout, a
+// mixed pixel the camera rejected) is held for two frames, then shown.
+TEST(TemporalDepthFilter, AHoleIsShownOneFrameLateALonePixelIsHeld) {
   TemporalDepthFilter filter(TemporalFilterSpec{});
   for (int k = 0; k < 5; ++k) {
     filter.apply(plane(900.0f));
   }
   cv::Mat holed = plane(900.0f);
   holed.at<float>(10, 10) = 0.0f;
-  EXPECT_FLOAT_EQ(filter.apply(holed).at<float>(10, 10), 900.0f);
-  EXPECT_EQ(filter.apply(holed).at<float>(10, 10), 0.0f);
+  holed(cv::Rect(30, 20, 8, 8)).setTo(0.0f);
+  const cv::Rect region(30, 20, 8, 8);
+  // The first frame: nothing shown yet, a single frame could be a dropout.
+  cv::Mat out = filter.apply(holed);
+  EXPECT_FLOAT_EQ(out.at<float>(10, 10), 900.0f);
+  EXPECT_EQ(cv::countNonZero(out(region)), 64);
+  // One frame late: the region, but for its four corners (three of their
+  // neighbours have no depth, fewer than min_hole_support = 4).
+  out = filter.apply(holed);
+  EXPECT_FLOAT_EQ(out.at<float>(10, 10), 900.0f);
+  EXPECT_EQ(cv::countNonZero(out(region)), 4);
+  EXPECT_FLOAT_EQ(out.at<float>(20, 30), 900.0f);
+  // The third frame in a row without depth is taken whatever the neighbours.
+  out = filter.apply(holed);
+  EXPECT_EQ(out.at<float>(10, 10), 0.0f);
+  EXPECT_EQ(cv::countNonZero(out(region)), 0);
+}
+
+// Depth that comes back is shown once two frames in a row agree with their
+// neighbours (one frame late), or, for a lone pixel off its neighbours'
+// surface, once three frames in a row agree with each other.
+TEST(TemporalDepthFilter, DepthComesBackOneFrameLateALonePixelTwo) {
+  cv::Mat holed = plane(900.0f);
+  holed.at<float>(10, 10) = 0.0f;
+  holed(cv::Rect(30, 20, 8, 8)).setTo(0.0f);
+  TemporalDepthFilter filter(TemporalFilterSpec{});
+  filter.apply(holed);
   cv::Mat back = plane(900.0f);
-  back.at<float>(10, 10) = 930.0f;
-  EXPECT_EQ(filter.apply(back).at<float>(10, 10), 930.0f);  // no history: shown as it is
+  back.at<float>(10, 10) = 930.0f;  // off the plane by more than the slope allows
+  cv::Mat out = filter.apply(back);
+  EXPECT_EQ(out.at<float>(10, 10), 0.0f);
+  EXPECT_EQ(cv::countNonZero(out(cv::Rect(30, 20, 8, 8))), 0);
+  out = filter.apply(back);
+  EXPECT_EQ(out.at<float>(10, 10), 0.0f);
+  EXPECT_EQ(cv::norm(out(cv::Rect(30, 20, 8, 8)), cv::Mat(8, 8, CV_32FC1, cv::Scalar(900.0f)),
+                     cv::NORM_INF),
+            0.0);
+  EXPECT_EQ(filter.apply(back).at<float>(10, 10), 930.0f);
+}
+
+// A region that steps to a new depth is shown one frame late, to its edges;
+// a lone pixel that jumps and stays (no neighbour sees it) is held back two
+// frames: most such jumps are mixed pixels at a silhouette.
+TEST(TemporalDepthFilter, ARegionStepsOneFrameLateALoneJumpIsHeldBack) {
+  TemporalDepthFilter filter(TemporalFilterSpec{});
+  for (int k = 0; k < 5; ++k) {
+    filter.apply(plane(1200.0f));
+  }
+  cv::Mat stepped = plane(1200.0f);
+  const cv::Rect region(20, 10, 10, 10);
+  stepped(region).setTo(1000.0f);
+  stepped.at<float>(40, 50) = 1500.0f;
+  const cv::Mat region_after(10, 10, CV_32FC1, cv::Scalar(1000.0f));
+  cv::Mat out = filter.apply(stepped);
+  EXPECT_EQ(cv::norm(out, plane(1200.0f), cv::NORM_INF), 0.0);
+  out = filter.apply(stepped);
+  EXPECT_EQ(cv::norm(out(region), region_after, cv::NORM_INF), 0.0);
+  EXPECT_FLOAT_EQ(out.at<float>(40, 50), 1200.0f);
+  EXPECT_FLOAT_EQ(filter.apply(stepped).at<float>(40, 50), 1500.0f);
+}
+
+// A silhouette as the Kinect v2 sees it: a band of pixels between a near and
+// a far surface draws a new mixture of the two every frame, or none. Two
+// wild values in a row no longer pass as change: the band holds still.
+TEST(TemporalDepthFilter, ASilhouettesMixedPixelsHoldStill) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> mix(0.0f, 1.0f);
+  const auto frame = [&] {
+    cv::Mat z(kH, kW, CV_32FC1);
+    for (int y = 0; y < kH; ++y) {
+      for (int x = 0; x < kW; ++x) {
+        const float near = 1000.0f, far = 2000.0f;
+        if (x == 31 || x == 32) {
+          const float w = mix(rng);
+          z.at<float>(y, x) = w < 0.3f ? 0.0f : std::round(near + mix(rng) * (far - near));
+        } else {
+          z.at<float>(y, x) = x < 31 ? near : far;
+        }
+      }
+    }
+    return z;
+  };
+  TemporalDepthFilter filter(TemporalFilterSpec{});
+  cv::Mat previous = filter.apply(frame());
+  const cv::Rect band(31, 0, 2, kH);
+  int changed = 0, frames = 0;
+  for (int k = 0; k < 30; ++k) {
+    const cv::Mat out = filter.apply(frame());
+    cv::Mat diff;
+    cv::absdiff(out(band), previous(band), diff);
+    changed += cv::countNonZero(diff > 0.5f);
+    ++frames;
+    previous = out;
+  }
+  // Unfiltered, nearly every band pixel changes every frame.
+  const double changed_per_frame = static_cast<double>(changed) / frames;
+  EXPECT_LT(changed_per_frame, 0.03 * band.area()) << changed_per_frame << " of " << band.area();
 }
 
 TEST(TemporalDepthFilter, DisabledIsACopyAndANewSizeStartsAfresh) {
