@@ -120,6 +120,7 @@ void readMapping(TableReader& t, UnitConfig& c) {
       {{"fill", ScaleMode::Fill}, {"paper", ScaleMode::Paper}, {"fixed", ScaleMode::Fixed}},
       m.scale);
   t.get("fill_fraction", m.fill_fraction, 0.05, 1.0, "");
+  t.get("frame_height_mm", m.frame_height_mm, 0.0, 20000.0, "mm; 0 = the whole subject");
   t.get("fixed_scale", m.fixed_scale, 1e-4, 100.0, "display mm per camera mm");
   t.get("depth_gain", m.depth_gain, 0.0, 100.0, "");
   t.get("max_depth_extent_mm", m.max_depth_extent_mm, 0.1, 1000.0, "mm");

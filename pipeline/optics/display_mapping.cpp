@@ -16,6 +16,13 @@ double percentile(std::vector<double>& values, double fraction) {
   return values[k];
 }
 
+// `centre` moved as little as possible so that [lo, hi] lies within
+// `half` of it (the middle of the two when the span is wider than 2 half).
+double keepInside(double centre, double lo, double hi, double half) {
+  const double from = hi - half, to = lo + half;
+  return from <= to ? std::clamp(centre, from, to) : 0.5 * (lo + hi);
+}
+
 double blend(double previous, double current, double smoothing) {
   return smoothing * previous + (1.0 - smoothing) * current;
 }
@@ -51,6 +58,8 @@ std::optional<SubjectStats> measureSubject(const cv::Mat& depth_mm, const DepthR
   stats.valid_points = zs.size();
   stats.lo_mm = {percentile(xs, 0.02), percentile(ys, 0.02), percentile(zs, 0.02)};
   stats.hi_mm = {percentile(xs, 0.98), percentile(ys, 0.98), percentile(zs, 0.98)};
+  stats.outer_lo_mm = {percentile(xs, 0.005), percentile(ys, 0.005), percentile(zs, 0.005)};
+  stats.outer_hi_mm = {percentile(xs, 0.995), percentile(ys, 0.995), percentile(zs, 0.995)};
   stats.median_mm = {percentile(xs, 0.5), percentile(ys, 0.5), percentile(zs, 0.5)};
   return stats;
 }
@@ -78,14 +87,36 @@ DisplayMapping computeMapping(const MappingSpec& spec, const DisplayGeometry& di
 
   switch (spec.scale) {
     case ScaleMode::Fill: {
-      if (stats) {
-        const double extent =
-            std::max(stats->hi_mm.x - stats->lo_mm.x, stats->hi_mm.y - stats->lo_mm.y);
-        const double array_side =
-            std::min(display.lensesX(), display.lensesY()) * display.lensPitch();
-        map.scale = extent > 0 ? spec.fill_fraction * array_side / extent : spec.fixed_scale;
-      } else {
+      if (!stats) {
         map.scale = spec.fixed_scale;
+        break;
+      }
+      // The framed window: the subject's width, and its height from the top
+      // (camera y points down), cropped for a subject taller than both
+      // frame_height_mm and what the array's shape shows at its width.
+      const double array_w = display.lensesX() * display.lensPitch();
+      const double array_h = display.lensesY() * display.lensPitch();
+      const double width = stats->hi_mm.x - stats->lo_mm.x;
+      double height = stats->hi_mm.y - stats->lo_mm.y;
+      if (spec.frame_height_mm > 0) {
+        height = std::min(height, std::max(spec.frame_height_mm, width * array_h / array_w));
+      }
+      const double fit = std::min(width > 0 ? array_w / width : HUGE_VAL,
+                                  height > 0 ? array_h / height : HUGE_VAL);
+      map.scale = std::isfinite(fit) ? spec.fill_fraction * fit : spec.fixed_scale;
+      if (spec.anchor == AnchorMode::Auto) {
+        // The median point (where the subject's mass is), moved only as far
+        // as it takes to keep the window inside the array with half the
+        // fill margin to spare.
+        const double inside = 0.5 * (1.0 + spec.fill_fraction);
+        const double half_w = 0.5 * inside * array_w / map.scale;
+        const double half_h = 0.5 * inside * array_h / map.scale;
+        const bool cropped = height < stats->hi_mm.y - stats->lo_mm.y;
+        const double top = stats->outer_lo_mm.y;
+        const double bottom = cropped ? stats->lo_mm.y + height : stats->outer_hi_mm.y;
+        map.anchor_mm.x =
+            keepInside(map.anchor_mm.x, stats->outer_lo_mm.x, stats->outer_hi_mm.x, half_w);
+        map.anchor_mm.y = keepInside(map.anchor_mm.y, top, bottom, half_h);
       }
       break;
     }

@@ -34,8 +34,11 @@ struct DisplayMapping {
 
 // Robust statistics of a frame's valid points inside the working range.
 struct SubjectStats {
-  Vec3 median_mm;     // anchor candidate
-  Vec3 lo_mm, hi_mm;  // 2nd and 98th percentiles per axis
+  Vec3 median_mm;     // the anchor of the paper's scale
+  Vec3 lo_mm, hi_mm;  // 2nd and 98th percentiles per axis: the subject's extent
+  // 0.5th and 99.5th: its outline, which the framing keeps inside the array
+  // (the 2nd percentile of y lies a few cm below the top of a head).
+  Vec3 outer_lo_mm, outer_hi_mm;
   size_t valid_points = 0;
 };
 
@@ -47,9 +50,15 @@ std::optional<SubjectStats> measureSubject(const cv::Mat& depth_mm, const DepthR
 // maps to OP = z_CDP P_D / g, so s = OP fx / Z0.
 double paperLateralScale(const DisplayGeometry& display, double fx, double anchor_z_mm);
 
-// Chooses anchor, s and s_z for a frame. `previous` (live video) is blended in
-// with spec.smoothing so that the image does not breathe. Without valid
-// depth, returns `previous` if given, else a mapping with the fixed anchor.
+// Chooses anchor, s and s_z for a frame. With scale Fill the subject's
+// extent (its width, and its height cropped from the top as
+// spec.frame_height_mm says) fits into fill_fraction of the array; with
+// anchor Auto as well, the anchor is the median point moved just enough to
+// keep that window inside, so a visitor's head is never cut. Otherwise the
+// anchor is the median point (Auto) or the fixed one. `previous` (live
+// video) is blended in with spec.smoothing so that the image does not
+// breathe. Without valid depth, returns `previous` if given, else a mapping
+// with the fixed anchor.
 DisplayMapping computeMapping(const MappingSpec& spec, const DisplayGeometry& display,
                               const std::optional<SubjectStats>& stats, double depth_fx,
                               double central_depth_mm,

@@ -7,8 +7,9 @@
 namespace lenslet {
 
 enum class AnchorMode { Auto, Fixed };
-// Fill: the subject fills fill_fraction of the lens array. Paper: one depth
-// pixel per reconstructed pixel at the anchor. Fixed: s = fixed_scale.
+// Fill: the subject fills fill_fraction of the lens array (with anchor Auto,
+// it is framed: centred on its extent, its top kept in view). Paper: one
+// depth pixel per reconstructed pixel at the anchor. Fixed: s = fixed_scale.
 enum class ScaleMode { Fill, Paper, Fixed };
 
 struct MappingSpec {
@@ -16,8 +17,13 @@ struct MappingSpec {
   Vec3 fixed_anchor_mm{0, 0, 1000};  // camera frame, used when anchor == Fixed
 
   ScaleMode scale = ScaleMode::Fill;
-  double fill_fraction = 0.8;  // of the lens array's smaller side
-  double fixed_scale = 0.1;    // display mm per camera mm, used when scale == Fixed
+  double fill_fraction = 0.8;  // of the lens array's width or height, whichever binds
+  // Fill: a subject taller than both this and the array's shape at its
+  // width is framed from its top down to this height (a visitor's head and
+  // shoulders; the rest of the body leaves the array at the bottom). A wide
+  // scene or a small object is framed whole. 0 = always whole.
+  double frame_height_mm = 500.0;
+  double fixed_scale = 0.1;  // display mm per camera mm, used when scale == Fixed
 
   double depth_gain = 1.0;            // s_z = s * depth_gain before the limit below
   double max_depth_extent_mm = 40.0;  // the display's usable depth range (s_z is capped to fit)

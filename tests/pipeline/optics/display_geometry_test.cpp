@@ -175,5 +175,83 @@ TEST(DisplayMapping, FillScaleAndDepthLimit) {
   EXPECT_NEAR(smoothed.scale, 0.75 * 0.1 + 0.25 * 0.2, 1e-12);
 }
 
+// The kiosk's framing (Fill with anchor Auto) on hand-made extents, in the
+// 150 x 150 mm array: a visitor taller than both frame_height_mm (500) and
+// the array's square at their width is framed from the top of the head down
+// 500 mm; a wide scene and a small object are framed whole.
+TEST(DisplayMapping, FillFramesAVisitorFromTheTopOfTheHead) {
+  const DisplayGeometry d(paperSpec());
+  MappingSpec spec;
+  spec.scale = ScaleMode::Fill;
+  spec.anchor = AnchorMode::Auto;
+  spec.fill_fraction = 0.8;
+  spec.frame_height_mm = 500.0;
+  spec.smoothing = 0.0;
+  SubjectStats person;
+  person.median_mm = {10, 150, 1050};  // in the torso
+  person.lo_mm = {-200, -320, 950};    // camera y down: the top of the head is up
+  person.hi_mm = {200, 460, 1150};
+  person.outer_lo_mm = {-210, -330, 940};  // the outline: the hair's top at -330
+  person.outer_hi_mm = {210, 470, 1160};
+  const DisplayMapping m = computeMapping(spec, d, person, 365.0, 43.0);
+  // Width 400, height 780 cropped to max(500, 400) = 500: s = 0.8 * 150 / 500.
+  EXPECT_NEAR(m.scale, 0.24, 1e-12);
+  // The median moved just enough to keep the outline inside 0.9 of the
+  // array (half the fill margin to spare: 562.5 mm at this scale), from the
+  // hair's top (-330) to the window's foot (-320 + 500): y in -101.25 ..
+  // -48.75, x in -71.25 .. 71.25. Depth stays the median's.
+  EXPECT_NEAR(m.anchor_mm.x, 10.0, 1e-12);
+  EXPECT_NEAR(m.anchor_mm.y, -48.75, 1e-9);
+  EXPECT_NEAR(m.anchor_mm.z, 1050.0, 1e-12);
+  // The hair's top 67.5 mm above the array's centre: 7.5 mm (1.5 lenses)
+  // inside its 75 mm half-height; the shoulders inside too.
+  EXPECT_NEAR(m.toDisplay({0, -330, 1000}).y, 67.5, 1e-9);
+  EXPECT_NEAR(m.toDisplay({210, 0, 1000}).x, 48.0, 1e-9);
+
+  SubjectStats room;
+  room.median_mm = {0, 0, 3000};
+  room.lo_mm = {-2000, -1000, 2000};
+  room.hi_mm = {2000, 1500, 4000};
+  room.outer_lo_mm = room.lo_mm;
+  room.outer_hi_mm = room.hi_mm;
+  const DisplayMapping wide = computeMapping(spec, d, room, 365.0, 43.0);
+  EXPECT_NEAR(wide.scale, 0.8 * 150.0 / 4000.0, 1e-12);  // the width binds: whole
+  EXPECT_EQ(wide.anchor_mm, room.median_mm);             // fits around the median: unmoved
+
+  SubjectStats bottle;
+  bottle.median_mm = {0, 0, 900};
+  bottle.lo_mm = {-40, -150, 880};
+  bottle.hi_mm = {40, 150, 920};
+  bottle.outer_lo_mm = bottle.lo_mm;
+  bottle.outer_hi_mm = bottle.hi_mm;
+  const DisplayMapping small = computeMapping(spec, d, bottle, 365.0, 43.0);
+  EXPECT_NEAR(small.scale, 0.8 * 150.0 / 300.0, 1e-12);  // under 500 mm: whole
+  EXPECT_EQ(small.anchor_mm, bottle.median_mm);
+
+  // frame_height_mm = 0 frames the visitor whole: 0.8 * 150 / 780; the
+  // outline (-330 .. 470) inside 877.5 mm puts the anchor at most at 108.75.
+  spec.frame_height_mm = 0.0;
+  const DisplayMapping whole = computeMapping(spec, d, person, 365.0, 43.0);
+  EXPECT_NEAR(whole.scale, 120.0 / 780.0, 1e-12);
+  EXPECT_NEAR(whole.anchor_mm.y, 108.75, 1e-9);
+}
+
+// The paper's profile keeps its anchor: the median point, whatever the
+// extent.
+TEST(DisplayMapping, PaperScaleAnchorsAtTheMedian) {
+  const DisplayGeometry d(paperSpec());
+  MappingSpec spec;
+  spec.scale = ScaleMode::Paper;
+  spec.anchor = AnchorMode::Auto;
+  spec.smoothing = 0.0;
+  SubjectStats person;
+  person.median_mm = {10, 150, 1050};
+  person.lo_mm = {-200, -320, 950};
+  person.hi_mm = {200, 460, 1150};
+  const DisplayMapping m = computeMapping(spec, d, person, 365.0, 43.0);
+  EXPECT_EQ(m.anchor_mm, person.median_mm);
+  EXPECT_NEAR(m.scale, paperLateralScale(d, 365.0, 1050.0), 1e-12);
+}
+
 }  // namespace
 }  // namespace lenslet
