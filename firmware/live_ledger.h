@@ -1,5 +1,5 @@
 #pragma once
-// The accounts of a live run (`lenslet bench --live`): each camera frame is
+// The accounts of a live run (`lensletd --bench-live`): each camera frame is
 // followed by its sequence from the USB boundary to scanout, and the run is
 // summed up as frames shown per second, capture-to-scanout latency and where
 // the frames that were never shown were lost.

@@ -18,6 +18,7 @@
 #include "config/unit_config.h"
 #include "firmware/devices.h"
 #include "firmware/exit_codes.h"
+#include "firmware/live_bench.h"
 #include "firmware/log.h"
 #include "firmware/notifier.h"
 #include "firmware/service.h"
@@ -183,6 +184,18 @@ int main(int argc, char** argv) {
   app.add_option("--dump-every", args.dump_every, "with --dump: every K-th presented frame")
       ->check(CLI::PositiveNumber);
   app.add_option("--camera", args.camera, "camera backend, instead of the configuration's");
+  bool bench_live = false;
+  LiveBenchOptions bench;
+  app.add_flag("--bench-live", bench_live,
+               "benchmark instead of serving: a recorded Kinect v2 session at 30 fps through the "
+               "USB boundary, decoding, rendering and the simulated panel, on wall-clock time; "
+               "prints fps, latency and drops");
+  app.add_option("--seconds", bench.seconds, "with --bench-live: seconds measured (after 2 s)")
+      ->check(CLI::Range(1.0, 3600.0));
+  app.add_option("--frame", bench.frame_dir,
+                 "with --bench-live: folder of depth_0_mm.png, ir_0.png, color_0.png (default: "
+                 "the shipped rgbd/kinect2-overhead)")
+      ->check(CLI::ExistingDirectory);
   app.add_option("--replay", args.replay,
                  "play a recording (lenslet record --out DIR) instead of the camera")
       ->check(CLI::ExistingDirectory)
@@ -202,6 +215,15 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "lensletd: LENSLET_LOG_LEVELS: %s\n", s.error().message.c_str());
       return kExitConfigError;
     }
+  }
+  if (bench_live) {
+    Result<UnitConfig> config = loadConfiguration(args);
+    if (!config) {
+      std::fprintf(stderr, "lensletd: %s\n", config.error().message.c_str());
+      return kExitConfigError;
+    }
+    bench.config = std::move(*config);
+    return runLiveBench(bench);
   }
   try {
     return runService(args);

@@ -13,7 +13,7 @@ target_link_libraries(lenslet_sim_hal PUBLIC lenslet_hal lenslet_sim_world
   PRIVATE lenslet_warnings lenslet_options)
 
 # A test double of the Kinect v2 at the USB transport boundary (issue 5),
-# linked by the tests and by `lenslet bench --live`: answers the command protocol, checks the host's
+# linked by the tests and by `lensletd --bench-live`: answers the command protocol, checks the host's
 # calls against their expected script and streams colour and depth as the
 # device does.
 file(GLOB LENSLET_SIM_KINECT2_USB_DOUBLE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/kinect2_usb_double/*.cpp)

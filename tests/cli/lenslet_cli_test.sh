@@ -300,17 +300,6 @@ expect_stdout "# frame $ROOT/tests/data/rgbd/kinect2-overhead"
 expect_line_re "$TMP/stdout" '^frame_ms=[0-9]+\.[0-9]+ fps=[0-9]+\.[0-9]$'
 report "bench --frames 1 renders the repository's frame and prints the stage medians and frame_ms"
 
-# The live path end to end: frames arrive, and the accounts add up (dropped
-# never exceeds the frames that arrived); speed is not asserted.
-run bench --live --seconds 1
-expect_rc 0
-expect_stdout "# recorded frame $ROOT/tests/data/rgbd/kinect2-overhead" "cpu_ms_per_frame usb="
-expect_line_re "$TMP/stdout" '^live fps=[0-9.]+ latency_ms_median=[0-9.]+ latency_ms_p95=[0-9.]+ dropped=[0-9]+ of=[0-9]+ never_decoded=[0-9]+ replaced_in_handoff=[0-9]+ never_shown=[0-9]+ .* limit=(camera|decode|render|present)$'
-live_of=$(sed -n 's/^live .* of=\([0-9]*\) .*/\1/p' "$TMP/stdout")
-live_dropped=$(sed -n 's/^live .* dropped=\([0-9]*\) .*/\1/p' "$TMP/stdout")
-awk -v o="${live_of:-x}" -v d="${live_dropped:-x}" 'BEGIN { exit !(o + 0 >= 20 && d + 0 <= o + 0) }' ||
-  fail "live: of='$live_of' dropped='$live_dropped': expected at least 20 frames in 1 s at 30 fps"
-report "bench --live plays the recorded session through the live path and prints its accounts"
 
 # --- 3. options change the EIA ---------------------------------------------
 

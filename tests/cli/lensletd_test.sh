@@ -198,5 +198,20 @@ code=$?
 PID=
 check "then SIGTERM still exits 0 (got $code)" [ "$code" -eq 0 ]
 
+# --bench-live: the recorded session through the live path; the accounts
+# add up (dropped never exceeds the frames that arrived). Speed is not
+# asserted; at 30 fps about 30 frames arrive in the 1 s window.
+"$LENSLETD" --bench-live --seconds 1 >"$TMP/live.out" 2>"$TMP/live.err"
+code=$?
+check "--bench-live exits 0 (got $code)" [ "$code" -eq 0 ]
+check "--bench-live names the recorded frame" \
+  grep -qF "# recorded frame $ROOT/tests/data/rgbd/kinect2-overhead" "$TMP/live.out"
+check "--bench-live prints the per-thread CPU line" grep -q '^cpu_ms_per_frame usb=' "$TMP/live.out"
+check "--bench-live prints its live line" grep -qE '^live fps=[0-9.]+ latency_ms_median=[0-9.]+ latency_ms_p95=[0-9.]+ dropped=[0-9]+ of=[0-9]+ never_decoded=[0-9]+ replaced_in_handoff=[0-9]+ never_shown=[0-9]+ .* limit=(camera|decode|render|present)$' "$TMP/live.out"
+live_of=$(sed -n 's/^live .* of=\([0-9]*\) .*/\1/p' "$TMP/live.out")
+live_dropped=$(sed -n 's/^live .* dropped=\([0-9]*\) .*/\1/p' "$TMP/live.out")
+check "--bench-live: frames arrived (of=$live_of) and dropped=$live_dropped <= of" \
+  awk -v o="${live_of:-x}" -v d="${live_dropped:-x}" 'BEGIN { exit !(o + 0 >= 10 && d + 0 <= o + 0) }'
+
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -24,7 +24,6 @@
 #include "pipeline/core/shipped_files.h"
 #include "pipeline/eval/ciir.h"
 #include "pipeline/render/frame_renderer.h"
-#include "tools/lenslet/bench_live.h"
 #include "tools/lenslet/commands.h"
 #include "tools/lenslet/tool_support.h"
 
@@ -38,8 +37,6 @@ struct BenchOptions {
   std::string frame_dir;       // empty: the shipped rgbd/kinect2-overhead
   int full_panel_frames = -1;  // -1: frames / 3 (at least 1); 0: skip the full panel
   bool embree_isas = false;    // also time Embree under every kernel family of this CPU
-  bool live = false;           // the live path end to end instead (bench_live.h)
-  double live_seconds = 10;
 };
 
 // The largest 5 mm lens array on the 3840 x 2160 panel of 0.1796 mm pixels
@@ -337,10 +334,9 @@ Runner addBenchCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("--frames", o->frames, "Frames to time (medians are reported)")
       ->check(CLI::Range(1, 10000));
-  sub->add_option(
-         "--frame", o->frame_dir,
-         "Folder holding the Kinect v2 frame (depth_0_mm.png, color_0.png; --live: also ir_0.png); "
-         "default: the shipped rgbd/kinect2-overhead")
+  sub->add_option("--frame", o->frame_dir,
+                  "Folder holding the Kinect v2 frame (depth_0_mm.png, color_0.png); "
+                  "default: the shipped rgbd/kinect2-overhead")
       ->check(CLI::ExistingDirectory);
   sub->add_flag("--embree-isas", o->embree_isas,
                 "Also time Embree under every kernel family this CPU offers, as ratios to auto");
@@ -348,21 +344,7 @@ Runner addBenchCommand(CLI::App& app) {
                   "Frames to time for the full-panel (137 x 77 lenses) EIA, per tracer; "
                   "0 skips it; default: a third of --frames")
       ->check(CLI::Range(0, 1000));
-  sub->add_flag("--live", o->live,
-                "Instead: play a recorded Kinect v2 session at 30 fps through the USB boundary, "
-                "decode, render and presentation, on wall-clock time");
-  sub->add_option("--seconds", o->live_seconds, "--live: seconds measured (after 2 s of warm-up)")
-      ->check(finiteNumber(1, 3600, false));
-  return [o] {
-    if (o->live) {
-      LiveBenchOptions live;
-      live.config = o->config;
-      live.frame_dir = o->frame_dir;
-      live.seconds = o->live_seconds;
-      return runLiveBench(live);
-    }
-    return runBench(*o);
-  };
+  return [o] { return runBench(*o); };
 }
 
 }  // namespace lenslet::tool

@@ -1,4 +1,4 @@
-// lenslet bench --live: the live path end to end, on wall-clock time. A
+// lensletd --bench-live: the live path end to end, on wall-clock time. A
 // recorded Kinect v2 frame (depth, IR and colour of rgbd/kinect2-overhead,
 // encoded to raw depth packets and a 1920x1080 JPEG) is streamed by the
 // Kinect v2 test double at the USB boundary at 30 frames a second, into
@@ -16,7 +16,7 @@
 // on_decoded probe), render (Service::on_rendered) and scanout (the flip
 // that showed it, Service::on_presented).
 
-#include "tools/lenslet/bench_live.h"
+#include "firmware/live_bench.h"
 
 #include <algorithm>
 #include <array>
@@ -30,9 +30,9 @@
 #include <vector>
 
 #include <fmt/core.h>
-#include <sys/resource.h>
 #include <time.h>
 
+#include "firmware/exit_codes.h"
 #include "firmware/live_ledger.h"
 #include "firmware/notifier.h"
 #include "firmware/service.h"
@@ -45,10 +45,8 @@
 #include "sim/hal/sim_display.h"
 #include "sim/kinect2_usb_double/kinect2_usb_double.h"
 #include "sim/kinect2_usb_double/recorded_session.h"
-#include "tools/lenslet/commands.h"
-#include "tools/lenslet/tool_support.h"
 
-namespace lenslet::tool {
+namespace lenslet::firmware {
 namespace {
 
 namespace k2sim = sim::kinect2_usb_double;
@@ -57,7 +55,7 @@ constexpr double kCameraPeriodMs = 1000.0 / 30.0;
 // After the window, frames still on their way get this long to be shown.
 constexpr int64_t kTailNs = hal::kNsPerSecond;
 
-class SilentNotifier final : public firmware::Notifier {
+class SilentNotifier final : public Notifier {
  public:
   void notify(std::string_view) override {}
   std::optional<int64_t> watchdogIntervalNs() const override { return std::nullopt; }
@@ -69,26 +67,37 @@ int64_t threadCpuNs() {
   return static_cast<int64_t>(t.tv_sec) * hal::kNsPerSecond + t.tv_nsec;
 }
 
-// The CPU time of one thread over the window, sampled by a callback that
-// runs on that thread once per event (a frame, a flip).
-struct ThreadCpu {
-  std::optional<int64_t> first_ns;
-  int64_t last_ns = 0;
+// CPU time over the window, sampled by a callback once per event (a frame,
+// a flip): a thread's own clock when it runs on that thread, or the whole
+// process's. Each sampler spans its own first to last sample, so its rate
+// (cores) is what is compared, not its total.
+struct CpuSampler {
+  std::optional<int64_t> first_cpu_ns, first_wall_ns;
+  int64_t last_cpu_ns = 0, last_wall_ns = 0;
   uint64_t events = 0;  // after the first sample
-  void sample(int64_t now_ns, int64_t begin_ns, int64_t end_ns) {
+  void sample(int64_t now_ns, int64_t begin_ns, int64_t end_ns, int64_t cpu_ns) {
     if (now_ns < begin_ns || now_ns >= end_ns) {
       return;
     }
-    const int64_t cpu = threadCpuNs();
-    if (!first_ns) {
-      first_ns = cpu;
+    if (!first_cpu_ns) {
+      first_cpu_ns = cpu_ns;
+      first_wall_ns = now_ns;
       return;
     }
-    last_ns = cpu;
+    last_cpu_ns = cpu_ns;
+    last_wall_ns = now_ns;
     ++events;
   }
-  double totalMs() const { return events > 0 ? static_cast<double>(last_ns - *first_ns) / 1e6 : 0; }
-  double msPerEvent() const { return events > 0 ? totalMs() / static_cast<double>(events) : 0; }
+  double cores() const {
+    return events > 0 ? static_cast<double>(last_cpu_ns - *first_cpu_ns) /
+                            static_cast<double>(last_wall_ns - *first_wall_ns)
+                      : 0;
+  }
+  double msPerEvent() const {
+    return events > 0 ? static_cast<double>(last_cpu_ns - *first_cpu_ns) / 1e6 /
+                            static_cast<double>(events)
+                      : 0;
+  }
 };
 
 double medianOf(std::vector<double> v) {
@@ -100,13 +109,10 @@ double medianOf(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-double cpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  const auto seconds = [](const timeval& t) {
-    return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec);
-  };
-  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+int64_t processCpuNs() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<int64_t>(t.tv_sec) * hal::kNsPerSecond + t.tv_nsec;
 }
 
 std::string loadAverage() {
@@ -153,46 +159,42 @@ const char* tracerName(Tracer t) {
 }  // namespace
 
 int runLiveBench(const LiveBenchOptions& o) {
-  const std::string cmd = "bench --live";
-  auto config = loadConfigOrDefaults(o.config);
-  if (!config) {
-    reportError(cmd, config.error().message);
-    return kExitFailure;
-  }
+  const auto reportError = [](const std::string& message) {
+    fmt::print(stderr, "lensletd --bench-live: {}\n", message);
+  };
+  const UnitConfig* config = &o.config;
   std::string dir = o.frame_dir;
   if (dir.empty()) {
     const auto shipped = findShipped(ShippedKind::Rgbd, "kinect2-overhead");
     if (!shipped) {
-      reportError(cmd,
-                  "the recorded frame rgbd/kinect2-overhead is not installed; give --frame DIR");
-      return kExitFailure;
+      reportError("the recorded frame rgbd/kinect2-overhead is not installed; give --frame DIR");
+      return kExitConfigError;
     }
     dir = shipped->string();
   }
   Result<k2sim::Kinect2Content> content = sessionContent(dir);
   if (!content) {
-    reportError(cmd, content.error().message);
-    return kExitFailure;
+    reportError(content.error().message);
+    return kExitConfigError;
   }
   // The service's own lines (modes, counters) would drown the result.
   (void)hal::setLogThresholds("*:warning");
 
   hal::SteadyClock clock;
   std::mutex mutex;  // the ledger: the double's and the camera's threads report too
-  firmware::LiveLedger ledger(kCameraPeriodMs);
+  LiveLedger ledger(kCameraPeriodMs);
   auto usb = std::make_shared<k2sim::Kinect2UsbDouble>(std::move(content).value());
   // Per-thread CPU, for what the stages would need on an idle machine.
-  ThreadCpu usb_cpu, decode_cpu, loop_cpu;
+  CpuSampler usb_cpu, decode_cpu, loop_cpu, process_cpu;
   std::array<std::vector<double>, 3> decode_stage_cpu_ms;  // depth, colour, registration
   uint64_t rendered_in_window = 0;
-  std::optional<double> process_cpu_first;
-  double process_cpu_last = 0;
   int64_t begin_ns = 0, end_ns = 0;  // set before the service runs
   usb->setFrameObserver([&](uint32_t frame) {
     const int64_t now = clock.nowNs();
     const std::lock_guard lock(mutex);
     ledger.arrived(frame, now);
-    usb_cpu.sample(now, begin_ns, end_ns);
+    usb_cpu.sample(now, begin_ns, end_ns, threadCpuNs());
+    process_cpu.sample(now, begin_ns, end_ns, processCpuNs());
   });
   hal::kinect2::Kinect2CameraOptions camera_options;  // the default filters: both on
   camera_options.on_decoded = [&](const hal::kinect2::Kinect2DecodeTimes& t) {
@@ -200,7 +202,7 @@ int runLiveBench(const LiveBenchOptions& o) {
     const auto ms = [](int64_t ns) { return static_cast<double>(ns) / 1e6; };
     const std::lock_guard lock(mutex);
     ledger.decoded(t.sequence, now, {ms(t.depth_ns), ms(t.colour_ns), ms(t.register_ns)});
-    decode_cpu.sample(now, begin_ns, end_ns);
+    decode_cpu.sample(now, begin_ns, end_ns, threadCpuNs());
     if (now >= begin_ns && now < end_ns) {
       for (auto [stage, ns] : {std::pair{0, t.depth_cpu_ns}, std::pair{1, t.colour_cpu_ns},
                                std::pair{2, t.register_cpu_ns}}) {
@@ -217,10 +219,10 @@ int runLiveBench(const LiveBenchOptions& o) {
   sim::SimDisplay* panel = display.get();
 
   SilentNotifier notifier;
-  firmware::ServiceOptions service_options;
+  ServiceOptions service_options;
   service_options.observer_sees_panels = false;  // only sequences and flip times are needed
-  firmware::Service service(*config, clock, std::move(camera), std::move(display), nullptr,
-                            notifier, nullptr, service_options);
+  Service service(*config, clock, std::move(camera), std::move(display), nullptr, notifier, nullptr,
+                  service_options);
   const int64_t start_ns = clock.nowNs();
   const auto seconds_ns = [](double s) { return static_cast<int64_t>(s * 1e9); };
   {
@@ -228,22 +230,16 @@ int runLiveBench(const LiveBenchOptions& o) {
     begin_ns = start_ns + seconds_ns(o.warm_up_seconds);
     end_ns = begin_ns + seconds_ns(o.seconds);
   }
-  service.on_rendered = [&](const firmware::RenderedEia& r) {
+  service.on_rendered = [&](const RenderedEia& r) {
     const int64_t now = clock.nowNs();
     const std::lock_guard lock(mutex);
     ledger.rendered(r.camera_sequence, now, r.result.timings.total_ms);
     rendered_in_window += now >= begin_ns && now < end_ns ? 1 : 0;
   };
-  service.on_presented = [&](const firmware::PresentedFrame& f) {
+  service.on_presented = [&](const PresentedFrame& f) {
     const int64_t now = clock.nowNs();
     const std::lock_guard lock(mutex);
-    loop_cpu.sample(now, begin_ns, end_ns);
-    if (now >= begin_ns && now < end_ns) {
-      process_cpu_last = cpuSeconds();
-      if (!process_cpu_first) {
-        process_cpu_first = process_cpu_last;
-      }
-    }
+    loop_cpu.sample(now, begin_ns, end_ns, threadCpuNs());
     if (f.new_eia) {
       ledger.shown(f.camera_sequence, f.timestamp_ns);
     }
@@ -253,10 +249,10 @@ int runLiveBench(const LiveBenchOptions& o) {
   };
   const int code = service.run();
   if (code != 0) {
-    reportError(cmd, fmt::format("the service stopped with exit code {}", code));
-    return kExitFailure;
+    reportError(fmt::format("the service stopped with exit code {}", code));
+    return code;
   }
-  firmware::LiveSummary summary;
+  LiveSummary summary;
   {
     const std::lock_guard lock(mutex);
     summary = ledger.summarize(begin_ns, end_ns);
@@ -264,15 +260,13 @@ int runLiveBench(const LiveBenchOptions& o) {
   const hal::CameraStats camera_stats = kinect->stats();
   const hal::kinect2::Kinect2CameraStats kinect_stats = kinect->kinect2Stats();
   const hal::DisplayStats& display_stats = panel->stats();
-  const double cpu = process_cpu_first ? process_cpu_last - *process_cpu_first : 0;
   // The render worker, its pool and Embree's threads: the rest of the process.
-  const double render_cpu_ms =
-      1e3 * cpu - usb_cpu.totalMs() - decode_cpu.totalMs() - loop_cpu.totalMs();
-  const double render_ms_per_frame =
-      rendered_in_window > 0 ? render_cpu_ms / static_cast<double>(rendered_in_window) : 0;
-  const double shown_per_s = summary.fps > 0 ? summary.fps : 1;
-  const double loop_ms_per_frame =
-      summary.seconds > 0 ? loop_cpu.totalMs() / summary.seconds / shown_per_s : 0;
+  const double render_cores =
+      process_cpu.cores() - usb_cpu.cores() - decode_cpu.cores() - loop_cpu.cores();
+  const double rendered_per_s =
+      summary.seconds > 0 ? static_cast<double>(rendered_in_window) / summary.seconds : 0;
+  const double render_ms_per_frame = rendered_per_s > 0 ? 1e3 * render_cores / rendered_per_s : 0;
+  const double loop_ms_per_frame = summary.fps > 0 ? 1e3 * loop_cpu.cores() / summary.fps : 0;
   const double per_frame_ms =
       usb_cpu.msPerEvent() + decode_cpu.msPerEvent() + render_ms_per_frame + loop_ms_per_frame;
   const DisplayGeometry geometry(config->display);
@@ -283,7 +277,7 @@ int runLiveBench(const LiveBenchOptions& o) {
   fmt::print("# cpu {}, {} threads online, load average {}\n", cpuModel(),
              std::thread::hardware_concurrency(), loadAverage());
   fmt::print("# window {:.1f} s after {:.1f} s of warm-up; this process used {:.2f} cores in it\n",
-             summary.seconds, o.warm_up_seconds, summary.seconds > 0 ? cpu / summary.seconds : 0);
+             summary.seconds, o.warm_up_seconds, process_cpu.cores());
   fmt::print(
       "# whole run: usb frames {}, raw depth replaced before decode {}, decode errors {}, "
       "camera mailbox replaced {}, display queue replaced {}, flips {}\n",
@@ -298,8 +292,8 @@ int runLiveBench(const LiveBenchOptions& o) {
       usb_cpu.msPerEvent(), decode_cpu.msPerEvent(), medianOf(decode_stage_cpu_ms[0]),
       medianOf(decode_stage_cpu_ms[1]), medianOf(decode_stage_cpu_ms[2]), render_ms_per_frame,
       loop_ms_per_frame, per_frame_ms, per_frame_ms * 30.0 / 1000.0);
-  fmt::print("{}\n", firmware::liveLine(summary));
+  fmt::print("{}\n", liveLine(summary));
   return kExitOk;
 }
 
-}  // namespace lenslet::tool
+}  // namespace lenslet::firmware
