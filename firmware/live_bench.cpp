@@ -40,6 +40,7 @@
 #include "hal/kinect2/kinect2_camera.h"
 #include "hal/log.h"
 #include "pipeline/camera/frame_io.h"
+#include "pipeline/core/cpu_features.h"
 #include "pipeline/core/shipped_files.h"
 #include "pipeline/optics/display_geometry.h"
 #include "sim/hal/sim_display.h"
@@ -120,18 +121,6 @@ std::string loadAverage() {
   double one = 0, five = 0, fifteen = 0;
   in >> one >> five >> fifteen;
   return fmt::format("{:.2f} {:.2f} {:.2f}", one, five, fifteen);
-}
-
-std::string cpuModel() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("model name", 0) == 0) {
-      const size_t colon = line.find(':');
-      return colon == std::string::npos ? line : line.substr(colon + 2);
-    }
-  }
-  return "unknown";
 }
 
 // The recorded frame as the double's content.
@@ -274,7 +263,7 @@ int runLiveBench(const LiveBenchOptions& o) {
              dir, 1000.0 / kCameraPeriodMs, config->display.panel_width_px,
              config->display.panel_height_px, geometry.eiaWidth(), geometry.eiaHeight(),
              tracerName(config->render.tracer));
-  fmt::print("# cpu {}, {} threads online, load average {}\n", cpuModel(),
+  fmt::print("# cpu {}, {} threads online, load average {}\n", cpuModelName(),
              std::thread::hardware_concurrency(), loadAverage());
   fmt::print("# window {:.1f} s after {:.1f} s of warm-up; this process used {:.2f} cores in it\n",
              summary.seconds, o.warm_up_seconds, process_cpu.cores());

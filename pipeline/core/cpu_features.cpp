@@ -1,5 +1,7 @@
 #include "pipeline/core/cpu_features.h"
 
+#include <fstream>
+
 namespace lenslet {
 
 bool cpuHasAvx2Fma() {
@@ -9,6 +11,18 @@ bool cpuHasAvx2Fma() {
 #else
   return false;
 #endif
+}
+
+std::string cpuModelName() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      const size_t colon = line.find(':');
+      return colon == std::string::npos ? line : line.substr(colon + 2);
+    }
+  }
+  return "unknown";
 }
 
 }  // namespace lenslet

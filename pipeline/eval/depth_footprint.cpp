@@ -12,17 +12,6 @@ namespace lenslet {
 
 namespace {
 
-// The ray at a fractional pixel position: bilinear between the table's
-// rays, extrapolated linearly beyond the outer pixel centres.
-Vec3 rayAt(const DepthRayTable& rays, double x, double y) {
-  const int i = std::clamp(static_cast<int>(std::floor(x)), 0, rays.width() - 2);
-  const int j = std::clamp(static_cast<int>(std::floor(y)), 0, rays.height() - 2);
-  const double fx = x - i, fy = y - j;
-  const Vec3 top = rays.ray(i, j) * (1.0 - fx) + rays.ray(i + 1, j) * fx;
-  const Vec3 bottom = rays.ray(i, j + 1) * (1.0 - fx) + rays.ray(i + 1, j + 1) * fx;
-  return top * (1.0 - fy) + bottom * fy;
-}
-
 // Whether (x, y) lies in the quad (a, b, c, d), convex, in either winding;
 // its edges count as inside.
 bool insideQuad(const std::array<double, 4>& qx, const std::array<double, 4>& qy, double x,
@@ -91,7 +80,7 @@ cv::Mat depthFootprintMask(const cv::Mat& depth_mm, const DepthRayTable& rays,
       double x_lo = 1e300, x_hi = -1e300, y_lo = 1e300, y_hi = -1e300, reach = 0.0;
       for (size_t k = 0; k < 4; ++k) {
         const int du = corners[k][0], dv = corners[k][1];
-        const Vec3 ray = rayAt(rays, u + 0.5 * du, v + 0.5 * dv);
+        const Vec3 ray = rays.rayAt(u + 0.5 * du, v + 0.5 * dv);
         // The corner is shared with the neighbours around it that lie on the
         // same surface (by the Kinect's noise, as the mesh decides it): its
         // depth is their mean, so that the tiles of a slanted or grazing

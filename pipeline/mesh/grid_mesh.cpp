@@ -20,6 +20,15 @@ DepthRayTable::DepthRayTable(const Intrinsics& depth) : width_(depth.width), hei
   }
 }
 
+Vec3 DepthRayTable::rayAt(double x, double y) const {
+  const int i = std::clamp(static_cast<int>(std::floor(x)), 0, width_ - 2);
+  const int j = std::clamp(static_cast<int>(std::floor(y)), 0, height_ - 2);
+  const double fx = x - i, fy = y - j;
+  const Vec3 top = ray(i, j) * (1.0 - fx) + ray(i + 1, j) * fx;
+  const Vec3 bottom = ray(i, j + 1) * (1.0 - fx) + ray(i + 1, j + 1) * fx;
+  return top * (1.0 - fy) + bottom * fy;
+}
+
 std::vector<uint32_t> GridMesh::keptTriangles() const {
   std::vector<uint32_t> kept;
   kept.reserve(3 * kept_count);

@@ -50,6 +50,9 @@ class DepthRayTable {
  public:
   explicit DepthRayTable(const Intrinsics& depth);
   const Vec3& ray(int u, int v) const { return rays_[static_cast<size_t>(v) * width_ + u]; }
+  // The ray at a fractional pixel position: bilinear between the table's
+  // rays, extrapolated linearly beyond the outer pixel centres.
+  Vec3 rayAt(double x, double y) const;
   int width() const { return width_; }
   int height() const { return height_; }
 

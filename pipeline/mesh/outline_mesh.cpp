@@ -19,17 +19,6 @@ constexpr int kAxisNeighbours = 4;
 
 enum : uint8_t { kNone = 0, kValid = 1, kExtension = 2 };
 
-// The ray at a fractional pixel position: bilinear between the table's rays,
-// extrapolated linearly beyond the image's outer pixel centres.
-Vec3 rayAt(const DepthRayTable& rays, double x, double y) {
-  const int i = std::clamp(static_cast<int>(std::floor(x)), 0, rays.width() - 2);
-  const int j = std::clamp(static_cast<int>(std::floor(y)), 0, rays.height() - 2);
-  const double fx = x - i, fy = y - j;
-  const Vec3 top = rays.ray(i, j) * (1.0 - fx) + rays.ray(i + 1, j) * fx;
-  const Vec3 bottom = rays.ray(i, j + 1) * (1.0 - fx) + rays.ray(i + 1, j + 1) * fx;
-  return top * (1.0 - fy) + bottom * fy;
-}
-
 double spacing(const Vec3& a, const Vec3& b) {
   return std::hypot(a.x - b.x, a.y - b.y);
 }
@@ -151,7 +140,7 @@ void buildOutlineMesh(const cv::Mat& depth_mm, const DepthRayTable& rays, const 
         } else if (kind[m] == kValid) {
           join = (sources[k] >> d) & 1u;
         } else {
-          const Vec3 a = rayAt(rays, ext_x[k], ext_y[k]), b = rayAt(rays, ext_x[m], ext_y[m]);
+          const Vec3 a = rays.rayAt(ext_x[k], ext_y[k]), b = rays.rayAt(ext_x[m], ext_y[m]);
           join = rule.continuous(z[k], z[m], spacing(a, b));
         }
         if (join) {
@@ -187,7 +176,7 @@ void buildOutlineMesh(const cv::Mat& depth_mm, const DepthRayTable& rays, const 
         x += 0.5 * std::clamp(px, -1, 1);
         y += 0.5 * std::clamp(py, -1, 1);
       }
-      const Vec3 p = map.toDisplay(rayAt(rays, x, y) * static_cast<double>(z[k]));
+      const Vec3 p = map.toDisplay(rays.rayAt(x, y) * static_cast<double>(z[k]));
       mesh.bounds.extend(p);
       mesh.positions[3 * k] = static_cast<float>(p.x);
       mesh.positions[3 * k + 1] = static_cast<float>(p.y);

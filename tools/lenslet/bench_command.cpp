@@ -22,6 +22,7 @@
 
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
+#include "pipeline/core/cpu_features.h"
 #include "pipeline/core/shipped_files.h"
 #include "pipeline/eval/ciir.h"
 #include "pipeline/render/frame_renderer.h"
@@ -71,19 +72,6 @@ std::string describeDirs(ShippedKind kind) {
     out += (out.empty() ? "" : ", ") + d.string();
   }
   return out.empty() ? "no shipped folder exists" : out;
-}
-
-// The CPU's name as the kernel reports it, for the record beside the figures.
-std::string cpuName() {
-  std::ifstream in("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind("model name", 0) == 0) {
-      const size_t colon = line.find(':');
-      return colon == std::string::npos ? line : line.substr(colon + 2);
-    }
-  }
-  return "unknown";
 }
 
 // FNV-1a over the EIA's bytes: equal EIAs print equal checksums.
@@ -255,7 +243,7 @@ int runBench(const BenchOptions& o) {
   }
 
   fmt::print("# frame {}, camera {}\n", dir, camera_file->string());
-  fmt::print("# cpu {}\n", cpuName());
+  fmt::print("# cpu {}\n", cpuModelName());
   fmt::print("# {} frames, {} threads, EIA {}x{}, {} triangles, {} rays traced of {}, tracer {}\n",
              o.frames, pool.threadCount(), display.eiaWidth(), display.eiaHeight(), triangles, rays,
              static_cast<size_t>(display.eiaWidth()) * display.eiaHeight(),
