@@ -481,7 +481,8 @@ struct VertexRow {
   auto boxRect = [&](const float* lo, const float* hi) __attribute__((always_inline)) {
     const float dx = std::max({0.0f, lo[0] - cx, cx - hi[0]});
     const float dy = std::max({0.0f, lo[1] - cy, cy - hi[1]});
-    const float reach = std::max({kMinProjectedZ, dx / slope_x, dy / slope_y});
+    const float reach_any = std::max(dx / slope_x, dy / slope_y);
+    const float reach = std::max(kMinProjectedZ, reach_any);
     PixelRect out{live.x1 + 1, live.y1 + 1, live.x0 - 1, live.y0 - 1};  // empty
     const float dx0 = bx * (cx - lo[0]), dx1 = bx * (cx - hi[0]);
     const float dy0 = by * (cy - lo[1]), dy1 = by * (cy - hi[1]);
@@ -499,8 +500,12 @@ struct VertexRow {
                                       std::max(out.x1, r.x1), std::max(out.y1, r.y1)};
       }
     };
-    if (dx <= 0.0f && dy <= 0.0f && lo[2] < kMinProjectedZ && hi[2] > -kMinProjectedZ) {
-      return live;  // reaches the lens plane above the lens centre: unbounded
+    // Where the rays reach the box within kMinProjectedZ of the lens plane
+    // (not only above the lens centre: a box beside it is reached from
+    // |z| = reach_any on), its projection is taken as unbounded.
+    if (reach_any < kMinProjectedZ && ((hi[2] >= reach_any && lo[2] < kMinProjectedZ) ||
+                                       (lo[2] <= -reach_any && hi[2] > -kMinProjectedZ))) {
+      return live;
     }
     if (hi[2] >= reach) {
       add(std::max(lo[2], reach), hi[2]);
