@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "pipeline/camera/camera_file.h"
 #include "pipeline/camera/frame_io.h"
 #include "pipeline/render/frame_renderer.h"
+#include "pipeline/render/lens_rays.h"
 #include "tests/support/sample_frame_params.h"
 #include "tests/support/synthetic_frames.h"
 
@@ -303,6 +305,76 @@ TEST(PolygonEiaTracers, PyramidMadeOnThePoolEqualsTheOneMadeOnOneThread) {
               first[i].v != own.hits()[i].v;
   }
   EXPECT_EQ(differ, 0u);
+}
+
+// A flat sheet of fine cells a fraction of a millimetre from the lens plane,
+// in front of it or behind it, around one lens centre c: every ray of that
+// lens passes through c, so each one hits the sheet, at |z| tan of its slope
+// beside c. Such cells are nearer the lens plane than the tracer projects
+// through c (0.5 mm), and those beside c (not only the one above it) must
+// still be tested: before, every ray missed that did not hit the cell
+// straight above c.
+TEST(PolygonEiaTracers, SheetAtTheLensPlaneIsHitByEveryRayOfItsLens) {
+  const DisplayGeometry display{DisplaySpec{}};
+  const LensIndex lens{display.lensesX() / 2, display.lensesY() / 2};
+  const Vec3 c = display.lensCenter(lens);
+  constexpr int kSide = 101;           // vertices per side
+  constexpr double kSpacingMm = 0.01;  // finer than the rays spread at |z| = 0.3 mm
+  for (const double z : {0.3, -0.3}) {
+    GridMesh mesh;
+    mesh.width = mesh.height = kSide;
+    for (int y = 0; y < kSide; ++y) {
+      for (int x = 0; x < kSide; ++x) {
+        const Vec3 p{c.x + (x - kSide / 2) * kSpacingMm, c.y + (kSide / 2 - y) * kSpacingMm, z};
+        mesh.positions.insert(
+            mesh.positions.end(),
+            {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)});
+        mesh.vertex_valid.push_back(1);
+        mesh.bounds.extend(p);
+        if (x + 1 < kSide && y + 1 < kSide) {
+          const uint32_t v1 = static_cast<uint32_t>(y * kSide + x), v2 = v1 + 1, v4 = v1 + kSide,
+                         v3 = v4 + 1;
+          mesh.triangles.insert(mesh.triangles.end(), {v1, v2, v4, v2, v3, v4});
+        }
+      }
+    }
+    mesh.positions.push_back(0.0f);  // the pad
+    mesh.triangle_kept.assign(mesh.gridTriangleCount(), 1);
+    mesh.kept_count = mesh.gridTriangleCount();
+    LensRays rays;
+    const size_t active = makeLensRays(display, lens, Pickup::Orthoscopic, mesh.bounds, rays);
+    ASSERT_EQ(active, rays.valid.size()) << "z " << z;
+    std::vector<LensHits> found;
+    for (const TracerLoops l : {TracerLoops::Baseline, TracerLoops::Avx2}) {
+      if (!tracerLoopsAvailable(l)) {
+        continue;
+      }
+      HeightFieldTracer tracer(l);
+      tracer.setMesh(mesh);
+      found.emplace_back();
+      tracer.intersectLens(rays, found.back());
+    }
+    const LensHits& h = found.front();
+    size_t hit = 0;
+    for (size_t i = 0; i < rays.valid.size(); ++i) {
+      if (!(h.t[i] < std::numeric_limits<float>::infinity())) {
+        continue;
+      }
+      ++hit;
+      // On the sheet, beside c by |z| times the ray's lateral slope.
+      const double px = rays.org_x[i] + h.t[i] * rays.dir_x[i];
+      const double py = rays.org_y[i] + h.t[i] * rays.dir_y[i];
+      const double pz = rays.org_z[i] + h.t[i] * rays.dir_z[i];
+      EXPECT_NEAR(pz, z, 1e-4);
+      EXPECT_NEAR(px, c.x + z * rays.dir_x[i] / rays.dir_z[i], 1e-4);
+      EXPECT_NEAR(py, c.y + z * rays.dir_y[i] / rays.dir_z[i], 1e-4);
+    }
+    EXPECT_EQ(hit, active) << "z " << z;
+    for (const LensHits& other : found) {
+      EXPECT_EQ(std::memcmp(other.prim.data(), h.prim.data(), h.prim.size() * sizeof h.prim[0]), 0);
+      EXPECT_EQ(std::memcmp(other.t.data(), h.t.data(), h.t.size() * sizeof h.t[0]), 0);
+    }
+  }
 }
 
 class RealFramesTracers : public ::testing::TestWithParam<SampleFrame> {};
