@@ -100,13 +100,19 @@ template <int kLanes>
     const float w1 = r.dx[k] * cax + r.dy[k] * cay + r.dz[k] * caz;
     const float w2 = r.dx[k] * abx + r.dy[k] * aby + r.dz[k] * abz;
     const float den = w0 + w1 + w2;
-    const float vol = ax * bcx + ay * bcy + az * bcz;
     const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
     const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
     const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
-    const float t = vol * inv;
-    const bool take =
-        r.live[k] != 0 && (pos || neg) && den != 0.0f && t >= r.tnear[k] && t < r.tfar[k];
+    // The distance from the plane through the edges (small vectors): the
+    // triple products above lose most of their digits on a triangle seen
+    // almost edge-on, enough to pick the farther of two folded triangles.
+    const float e1x = bx - ax, e1y = by - ay, e1z = bz - az;
+    const float e2x = cx - ax, e2y = cy - ay, e2z = cz - az;
+    const float nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
+    const float nd = r.dx[k] * nx + r.dy[k] * ny + r.dz[k] * nz;
+    const float t = (ax * nx + ay * ny + az * nz) / (nd != 0.0f ? nd : 1.0f);
+    const bool take = r.live[k] != 0 && (pos || neg) && den != 0.0f && nd != 0.0f &&
+                      t >= r.tnear[k] && t < r.tfar[k];
     r.tfar[k] = take ? t : r.tfar[k];
     r.u[k] = take ? w1 * inv : r.u[k];
     r.v[k] = take ? w2 * inv : r.v[k];
@@ -278,12 +284,15 @@ struct Ray1 {
   const float w1 = r.dx * cax + r.dy * cay + r.dz * caz;
   const float w2 = r.dx * abx + r.dy * aby + r.dz * abz;
   const float den = w0 + w1 + w2;
-  const float vol = ax * bcx + ay * bcy + az * bcz;
   const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
   const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
   const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
-  const float t = vol * inv;
-  if ((pos || neg) && den != 0.0f && t >= r.tnear && t < best) {
+  const float e1x = bx - ax, e1y = by - ay, e1z = bz - az;
+  const float e2x = cx - ax, e2y = cy - ay, e2z = cz - az;
+  const float nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
+  const float nd = r.dx * nx + r.dy * ny + r.dz * nz;
+  const float t = (ax * nx + ay * ny + az * nz) / (nd != 0.0f ? nd : 1.0f);
+  if ((pos || neg) && den != 0.0f && nd != 0.0f && t >= r.tnear && t < best) {
     best = t;
     u = w1 * inv;
     v = w2 * inv;
