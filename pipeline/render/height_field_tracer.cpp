@@ -286,13 +286,17 @@ struct Ray1 {
   const float den = w0 + w1 + w2;
   const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
   const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
-  const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
+  // Most rays tested here miss: the distance only for the others.
+  if (!(pos || neg) || den == 0.0f) {
+    return false;
+  }
   const float e1x = bx - ax, e1y = by - ay, e1z = bz - az;
   const float e2x = cx - ax, e2y = cy - ay, e2z = cz - az;
   const float nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
   const float nd = r.dx * nx + r.dy * ny + r.dz * nz;
   const float t = (ax * nx + ay * ny + az * nz) / (nd != 0.0f ? nd : 1.0f);
-  if ((pos || neg) && den != 0.0f && nd != 0.0f && t >= r.tnear && t < best) {
+  if (nd != 0.0f && t >= r.tnear && t < best) {
+    const float inv = 1.0f / den;
     best = t;
     u = w1 * inv;
     v = w2 * inv;
