@@ -100,13 +100,19 @@ template <int kLanes>
     const float w1 = r.dx[k] * cax + r.dy[k] * cay + r.dz[k] * caz;
     const float w2 = r.dx[k] * abx + r.dy[k] * aby + r.dz[k] * abz;
     const float den = w0 + w1 + w2;
-    const float vol = ax * bcx + ay * bcy + az * bcz;
     const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
     const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
     const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
-    const float t = vol * inv;
-    const bool take =
-        r.live[k] != 0 && (pos || neg) && den != 0.0f && t >= r.tnear[k] && t < r.tfar[k];
+    // The distance from the plane through the edges (small vectors): the
+    // triple products above lose most of their digits on a triangle seen
+    // almost edge-on, enough to pick the farther of two folded triangles.
+    const float e1x = bx - ax, e1y = by - ay, e1z = bz - az;
+    const float e2x = cx - ax, e2y = cy - ay, e2z = cz - az;
+    const float nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
+    const float nd = r.dx[k] * nx + r.dy[k] * ny + r.dz[k] * nz;
+    const float t = (ax * nx + ay * ny + az * nz) / (nd != 0.0f ? nd : 1.0f);
+    const bool take = r.live[k] != 0 && (pos || neg) && den != 0.0f && nd != 0.0f &&
+                      t >= r.tnear[k] && t < r.tfar[k];
     r.tfar[k] = take ? t : r.tfar[k];
     r.u[k] = take ? w1 * inv : r.u[k];
     r.v[k] = take ? w2 * inv : r.v[k];
@@ -278,12 +284,19 @@ struct Ray1 {
   const float w1 = r.dx * cax + r.dy * cay + r.dz * caz;
   const float w2 = r.dx * abx + r.dy * aby + r.dz * abz;
   const float den = w0 + w1 + w2;
-  const float vol = ax * bcx + ay * bcy + az * bcz;
   const bool pos = w0 >= 0.0f && w1 >= 0.0f && w2 >= 0.0f;
   const bool neg = w0 <= 0.0f && w1 <= 0.0f && w2 <= 0.0f;
-  const float inv = 1.0f / (den != 0.0f ? den : 1.0f);
-  const float t = vol * inv;
-  if ((pos || neg) && den != 0.0f && t >= r.tnear && t < best) {
+  // Most rays tested here miss: the distance only for the others.
+  if (!(pos || neg) || den == 0.0f) {
+    return false;
+  }
+  const float e1x = bx - ax, e1y = by - ay, e1z = bz - az;
+  const float e2x = cx - ax, e2y = cy - ay, e2z = cz - az;
+  const float nx = e1y * e2z - e1z * e2y, ny = e1z * e2x - e1x * e2z, nz = e1x * e2y - e1y * e2x;
+  const float nd = r.dx * nx + r.dy * ny + r.dz * nz;
+  const float t = (ax * nx + ay * ny + az * nz) / (nd != 0.0f ? nd : 1.0f);
+  if (nd != 0.0f && t >= r.tnear && t < best) {
+    const float inv = 1.0f / den;
     best = t;
     u = w1 * inv;
     v = w2 * inv;
@@ -481,7 +494,8 @@ struct VertexRow {
   auto boxRect = [&](const float* lo, const float* hi) __attribute__((always_inline)) {
     const float dx = std::max({0.0f, lo[0] - cx, cx - hi[0]});
     const float dy = std::max({0.0f, lo[1] - cy, cy - hi[1]});
-    const float reach = std::max({kMinProjectedZ, dx / slope_x, dy / slope_y});
+    const float reach_any = std::max(dx / slope_x, dy / slope_y);
+    const float reach = std::max(kMinProjectedZ, reach_any);
     PixelRect out{live.x1 + 1, live.y1 + 1, live.x0 - 1, live.y0 - 1};  // empty
     const float dx0 = bx * (cx - lo[0]), dx1 = bx * (cx - hi[0]);
     const float dy0 = by * (cy - lo[1]), dy1 = by * (cy - hi[1]);
@@ -499,8 +513,12 @@ struct VertexRow {
                                       std::max(out.x1, r.x1), std::max(out.y1, r.y1)};
       }
     };
-    if (dx <= 0.0f && dy <= 0.0f && lo[2] < kMinProjectedZ && hi[2] > -kMinProjectedZ) {
-      return live;  // reaches the lens plane above the lens centre: unbounded
+    // Where the rays reach the box within kMinProjectedZ of the lens plane
+    // (not only above the lens centre: a box beside it is reached from
+    // |z| = reach_any on), its projection is taken as unbounded.
+    if (reach_any < kMinProjectedZ && ((hi[2] >= reach_any && lo[2] < kMinProjectedZ) ||
+                                       (lo[2] <= -reach_any && hi[2] > -kMinProjectedZ))) {
+      return live;
     }
     if (hi[2] >= reach) {
       add(std::max(lo[2], reach), hi[2]);
